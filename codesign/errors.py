@@ -1,0 +1,45 @@
+"""Exceptions raised by codesign; each subclasses a builtin so callers can
+catch them as usual."""
+
+__all__ = ["CodesignError", "ToolchainError", "FMUError", "SimulationError"]
+
+
+class CodesignError(Exception):
+    """Base class of every error codesign raises on purpose."""
+
+
+class ToolchainError(CodesignError, RuntimeError):
+    """A build tool (compiler, CMake, SUNDIALS) is missing or failed."""
+
+
+class FMUError(CodesignError, ValueError):
+    """An FMU is missing, foreign, or used with names/values it does not accept."""
+
+
+class SimulationError(CodesignError, RuntimeError):
+    """An FMU call failed or the simulation stopped being valid.
+
+    Attributes
+    ----------
+    function : str
+        The FMI function that reported the failure (or "outputs" for
+        non-finite outputs).
+    status : int
+        The FMI status code (2 discard, 3 error, 4 fatal); 0 for non-finite outputs.
+    time : float
+        Simulation time of the last successful communication point, s.
+    log : list of str
+        The FMU's log lines up to the failure.
+    """
+
+    def __init__(self, message, function="", status=0, time=float("nan"), log=()):
+        self.function = function
+        self.status = status
+        self.time = time
+        self.log = list(log)
+        super().__init__(message)
+
+    @property
+    def reason(self):
+        """The FMU's last log line, or the message."""
+        return self.log[-1] if self.log else str(self)

@@ -1,0 +1,161 @@
+"""Build the bundled FMUs (fmus/<name>) with CMake, cached by a hash of
+their sources.
+
+The cache lives in $CODESIGN_CACHE (default ~/.cache/codesign); each build
+is keyed by the SHA-256 of every source file, the FMI headers and the
+platform, so editing a source rebuilds and nothing else does.  Concurrent
+builds (parallel workers, test sessions) wait on a file lock.
+"""
+from __future__ import annotations
+
+import fcntl
+import glob
+import hashlib
+import logging
+import os
+import pathlib
+import platform
+import shutil
+import subprocess
+import tempfile
+
+from .errors import ToolchainError
+
+__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain"]
+
+log = logging.getLogger(__name__)
+
+REPO_FMUS = pathlib.Path(__file__).resolve().parent.parent / "fmus"
+SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "src/*", "documentation/**/*")
+SUNDIALS_LIBS = ("cvode", "nvecserial", "sunlinsoldense", "sunmatrixdense")
+INSTALL_HINT = {
+    "cmake": "apt-get install cmake (or pip install cmake)",
+    "compiler": "apt-get install gcc",
+    "sundials": "apt-get install libsundials-dev",
+}
+
+
+def bundled_fmu_dir(name: str = "bat") -> pathlib.Path:
+    """Source folder of a bundled FMU."""
+    path = REPO_FMUS / name
+    if not (path / "CMakeLists.txt").is_file():
+        raise ToolchainError(f"bundled FMU sources not found at {path}: install codesign from its "
+                             "repository (pip install -e .)")
+    return path
+
+
+def fmi_include_dir() -> pathlib.Path:
+    """The FMI 2.0/3.0 headers shipped with fmpy."""
+    import fmpy
+
+    path = pathlib.Path(fmpy.__file__).parent / "c-code"
+    if not (path / "fmi2Functions.h").is_file():
+        raise ToolchainError(f"FMI headers not found in {path}: reinstall fmpy (pip install --force-reinstall fmpy)")
+    return path
+
+
+def _source_files(src: pathlib.Path):
+    files = set()
+    for pattern in SOURCE_PATTERNS:
+        files.update(p for p in src.glob(pattern) if p.is_file())
+    return sorted(files)
+
+
+def source_hash(src: pathlib.Path) -> str:
+    """SHA-256 over the FMU sources, the FMI headers and the platform."""
+    digest = hashlib.sha256()
+    for path in _source_files(src):
+        digest.update(str(path.relative_to(src)).encode())
+        digest.update(path.read_bytes())
+    for header in sorted(fmi_include_dir().glob("fmi2*.h")):
+        digest.update(header.read_bytes())
+    digest.update(f"{platform.system()}-{platform.machine()}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _find_compiler():
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def _sundials_found():
+    dirs = ["/usr/lib", "/usr/local/lib", "/usr/lib64"] + glob.glob("/usr/lib/*-linux-gnu")
+    have = lambda lib: any(pathlib.Path(d, f"libsundials_{lib}.a").is_file() for d in dirs)  # noqa: E731
+    header = any(pathlib.Path(d, "cvode", "cvode.h").is_file() for d in ("/usr/include", "/usr/local/include"))
+    return header and all(have(lib) for lib in SUNDIALS_LIBS)
+
+
+def check_toolchain():
+    """Raises ToolchainError naming every missing tool and how to install it."""
+    missing = []
+    if not shutil.which("cmake"):
+        missing.append(("CMake", INSTALL_HINT["cmake"]))
+    if not _find_compiler():
+        missing.append(("a C compiler", INSTALL_HINT["compiler"]))
+    if not _sundials_found():
+        missing.append(("SUNDIALS CVODE static libraries and headers", INSTALL_HINT["sundials"]))
+    if missing:
+        lines = [f"  - {what}: {how}" for what, how in missing]
+        raise ToolchainError("cannot build the FMU, missing:\n" + "\n".join(lines))
+
+
+def cache_root() -> pathlib.Path:
+    return pathlib.Path(os.environ.get("CODESIGN_CACHE", pathlib.Path.home() / ".cache" / "codesign"))
+
+
+def build_fmu(name: str = "bat", out: str | os.PathLike | None = None, force: bool = False) -> pathlib.Path:
+    """Builds (or takes from the cache) the bundled FMU and returns its path.
+
+    Parameters
+    ----------
+    name : str
+        Folder under fmus/.
+    out : path, optional
+        Also copy the FMU there (a file path, or a folder to put <Model>.fmu in).
+    force : bool
+        Rebuild even when the cache holds this source hash.
+    """
+    src = bundled_fmu_dir(name)
+    key = source_hash(src)
+    model = "BAT" if name == "bat" else name
+    target_dir = cache_root() / "fmus" / f"{name}-{key}"
+    fmu = target_dir / f"{model}.fmu"
+    target_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(target_dir.parent / f".{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if force or not fmu.is_file():
+            _build(src, target_dir, model)
+        else:
+            log.info("using cached %s", fmu)
+    if out is not None:
+        dest = pathlib.Path(out)
+        if dest.is_dir():
+            dest = dest / fmu.name
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(fmu, dest)
+        return dest.resolve()
+    return fmu
+
+
+def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str):
+    check_toolchain()
+    with tempfile.TemporaryDirectory(prefix="codesign-build-") as tmp:
+        configure = ["cmake", "-S", str(src), "-B", tmp, f"-DFMI_INCLUDE_DIR={fmi_include_dir()}",
+                     "-DCMAKE_BUILD_TYPE=Release"]
+        compiler = _find_compiler()
+        if compiler:
+            configure.append(f"-DCMAKE_C_COMPILER={compiler}")
+        for cmd in (configure, ["cmake", "--build", tmp, "--target", "fmu", "--parallel", "2"]):
+            log.info("running %s", " ".join(cmd))
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
+                raise ToolchainError(f"FMU build failed at: {' '.join(cmd)}\n{tail}")
+        staging = target_dir.with_name(target_dir.name + ".tmp")
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir(parents=True)
+        shutil.copyfile(pathlib.Path(tmp) / f"{model}.fmu", staging / f"{model}.fmu")
+        shutil.rmtree(target_dir, ignore_errors=True)
+        staging.rename(target_dir)

@@ -1,0 +1,44 @@
+/* BAT plant physics: parameters -> Lagrangian constants, state derivative,
+   outputs.  Independent of FMI and of the integrator. */
+#ifndef BAT_MODEL_H
+#define BAT_MODEL_H
+
+#include <stddef.h>
+#include "bat_generated.h"
+#include "bat_variables.h"
+
+/* State: Theta, Phi, Psi, their rates, tether lengths l1..l3, actual speeds s1..s3. */
+#define BAT_NX 12
+
+typedef struct {
+    BatInertial inertial;
+    double r_cm[3], r_ac[3], r_turbine[3], r_H[3], r_V[3]; /* body points rel. bridle */
+    double A_body, A_H, A_V, k_induced_body;
+} BatDerived;
+
+/* Everything the right-hand side produces for one state. */
+typedef struct {
+    double q[6], qd[6], qdd[6];
+    double R[9], pB[3], JB[18], W[18];
+    double tension;
+    double v_app_body[3]; /* apparent flow at the turbine, body frame */
+} BatEval;
+
+/* Checks every parameter against its declared range and the model's
+   consistency rules.  Returns 0 when valid, otherwise writes a message naming
+   the parameter into msg. */
+int bat_check_parameters(const BatVariables *v, char *msg, size_t msglen);
+
+void bat_derive(const BatVariables *v, BatDerived *d);
+
+/* Initial state from the initial-condition parameters; 0 on success. */
+int bat_initial_state(const BatVariables *v, double x[BAT_NX], char *msg, size_t msglen);
+
+/* State derivative; ev (optional) receives the intermediate quantities. */
+void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
+             double xdot[BAT_NX], BatEval *ev);
+
+/* Writes all outputs of v for state x. */
+void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX]);
+
+#endif
