@@ -232,11 +232,21 @@ class FMUPlant:
 
     # -- episode interface --------------------------------------------------
 
-    def reset(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0):
+    def reset(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0,
+              check_ranges: bool = True):
         """Returns the FMU to a fresh initial state with these parameter (and
-        input start) values, without re-instantiating it."""
+        input start) values, without re-instantiating it.
+
+        With ``check_ranges=False`` the declared min/max are left for the FMU
+        itself to enforce (names and causalities are still checked).
+        """
         parameters = dict(parameters or {})
-        self.check_values(parameters)
+        if check_ranges:
+            self.check_values(parameters)
+        else:
+            for name in parameters:
+                if name not in self.variables:
+                    raise FMUError(f"{self.path}: no variable named {name!r}")
         self.log.clear()
         fmu = self._fmu
         try:

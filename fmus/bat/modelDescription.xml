@@ -185,7 +185,7 @@
       <Real unit="rad" displayUnit="deg" start="0.0" min="-3.141592653589793" max="3.141592653589793"/>
     </ScalarVariable>
     <!-- 47 --><ScalarVariable name="Phi0" valueReference="47" description="Initial zenith" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.3490658503988659" min="0.0" max="1.4835298641951802"/>
+      <Real unit="rad" displayUnit="deg" start="0.3490658503988659" min="0.01" max="1.4835298641951802"/>
     </ScalarVariable>
     <!-- 48 --><ScalarVariable name="Psi0" valueReference="48" description="Initial twist" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.0" min="-1.5707963267948966" max="1.5707963267948966"/>

@@ -146,7 +146,7 @@ VARIABLES = [
     P("theta_p0", 0.0, -60 * DEG, 60 * DEG, "rad", "initial", "Initial induced pitch (eq 3)", "level bridle"),
     P("phi_p0", 0.0, -60 * DEG, 60 * DEG, "rad", "initial", "Initial induced roll (eq 2)", "level bridle"),
     P("Theta0", 0.0, -math.pi, math.pi, "rad", "initial", "Initial azimuth", "downstream"),
-    P("Phi0", 20 * DEG, 0.0, 85 * DEG, "rad", "initial", "Initial zenith", "near the open-loop equilibrium"),
+    P("Phi0", 20 * DEG, 0.01, 85 * DEG, "rad", "initial", "Initial zenith", "near the open-loop equilibrium"),
     P("Psi0", 0.0, -math.pi / 2, math.pi / 2, "rad", "initial", "Initial twist", "aligned"),
     P("dTheta0", 0.0, -10.0, 10.0, "rad/s", "initial", "Initial azimuth rate", "at rest"),
     P("dPhi0", 0.0, -10.0, 10.0, "rad/s", "initial", "Initial zenith rate", "at rest"),

@@ -68,16 +68,6 @@ int bat_check_parameters(const BatVariables *v, char *msg, size_t msglen)
                  v->L_t0, v->l_sep_long, v->l_sep_lat);
         return 1;
     }
-    double l[3];
-    tether_lengths(v->L_t0, v->theta_p0, v->phi_p0, v->l_sep_long, v->l_sep_lat, l);
-    static const char *names[3] = {"centre", "starboard", "port"};
-    for (int i = 0; i < 3; i++) {
-        if (l[i] <= 0.0) {
-            snprintf(msg, msglen, "L_t0 = %g m with theta_p0 = %g rad and phi_p0 = %g rad gives a %s tether of negative length %g m",
-                     v->L_t0, v->theta_p0, v->phi_p0, names[i], l[i]);
-            return 1;
-        }
-    }
     return 0;
 }
 

@@ -92,7 +92,11 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
     return 0;
 }
 
-/* Root functions: tether tension and altitude of the centre of mass. */
+/* Smallest zenith the coordinates of eq 9 represent: at Phi = 0 azimuth and
+   twist turn about the same axis and the mass matrix is singular. */
+#define MIN_ZENITH 0.01
+
+/* Root functions: tether tension, altitude of the centre of mass, zenith. */
 static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
 {
     (void)t;
@@ -103,6 +107,7 @@ static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
     const double *r = b->d.r_cm;
     g[0] = ev.tension;
     g[1] = ev.pB[2] + ev.R[6] * r[0] + ev.R[7] * r[1] + ev.R[8] * r[2];
+    g[2] = N_VGetArrayPointer(y)[1] - MIN_ZENITH;
     return 0;
 }
 
@@ -110,6 +115,18 @@ static void cvode_error_handler(int code, const char *module, const char *functi
 {
     BatInstance *b = (BatInstance *)user;
     logf_(b, fmi2Warning, "logSolver", "%s/%s (%d): %s", module, function, code, msg);
+}
+
+static const char *failure_reason(const double g[3], char *buffer, size_t n, const BatVariables *v)
+{
+    if (g[0] <= 0.0)
+        snprintf(buffer, n, "the tether went slack (tension %.3g N); the model is outside its validity", g[0]);
+    else if (g[1] <= 0.0)
+        snprintf(buffer, n, "the body reached the ground (z = %.3g m)", g[1]);
+    else
+        snprintf(buffer, n, "the zenith Phi = %.3g rad reached %g rad: the tether angles of eq 9 are singular at the vertical",
+                 v->Phi, MIN_ZENITH);
+    return buffer;
 }
 
 static int solver_create(BatInstance *b)
@@ -129,7 +146,7 @@ static int solver_create(BatInstance *b)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
-    CVodeRootInit(b->cvode, 2, cvode_roots);
+    CVodeRootInit(b->cvode, 3, cvode_roots);
     return 0;
 }
 
@@ -151,7 +168,7 @@ static int solver_reinit(BatInstance *b)
     CVodeSStolerances(b->cvode, b->s.v.rtol, b->s.v.atol);
     CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
     /* the roots are failure conditions; report them only when crossed downward */
-    int direction[2] = {-1, -1};
+    int direction[3] = {-1, -1, -1};
     CVodeSetRootDirection(b->cvode, direction);
     b->needs_reinit = 0;
     return 0;
@@ -274,6 +291,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         b->s.phase = PHASE_ERROR;
         return fmi2Error;
     }
+    if (!(b->s.v.Phi > MIN_ZENITH)) {
+        logf_(b, fmi2Error, "logStatusError", "Phi0 = %g rad: the zenith must exceed %g rad (the tether angles of eq 9 are singular at the vertical)", b->s.v.Phi, MIN_ZENITH);
+        b->s.phase = PHASE_ERROR;
+        return fmi2Error;
+    }
     if (!(b->s.v.z > 0.0)) {
         logf_(b, fmi2Error, "logStatusError", "initial state has the body below the ground (z = %g m)", b->s.v.z);
         b->s.phase = PHASE_ERROR;
@@ -387,6 +409,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
     }
     *snap = b->s;
     *state = snap;
+    /* integrate onward from a fresh CVODE start, exactly as after a restore */
+    b->needs_reinit = 1;
     return fmi2OK;
 }
 
@@ -497,8 +521,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         logf_(b, fmi2Error, "logStatusError", "fmi2DoStep at t = %.9g s but the FMU is at t = %.9g s", t, b->s.time);
         return fmi2Error;
     }
-    if (b->needs_reinit && solver_reinit(b))
-        return fail(b, "CVodeReInit failed%s", "");
+    if (b->needs_reinit) {
+        if (solver_reinit(b))
+            return fail(b, "CVodeReInit failed%s", "");
+        /* CVODE detects sign changes only; new inputs can start the step invalid */
+        double g[3];
+        cvode_roots(t, b->y, g, b);
+        if (g[0] <= 0.0 || g[1] <= 0.0 || g[2] <= 0.0) {
+            refresh_outputs(b);
+            return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t);
+        }
+    }
     long steps0 = 0, rhs0 = 0, steps1 = 0, rhs1 = 0;
     CVodeGetNumSteps(b->cvode, &steps0);
     CVodeGetNumRhsEvals(b->cvode, &rhs0);
@@ -522,15 +555,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     b->s.time = t_reached;
     b->outputs_stale = 1;
     if (flag == CV_ROOT_RETURN) {
-        int found[2] = {0, 0};
+        int found[3] = {0, 0, 0};
         CVodeGetRootInfo(b->cvode, found);
         b->needs_reinit = 1;
         refresh_outputs(b);
-        if (found[0])
-            snprintf(reason, sizeof reason, "the tether went slack (tension %.3g N); the model is outside its validity", b->s.v.tension);
-        else
-            snprintf(reason, sizeof reason, "the body reached the ground (z = %.3g m)", b->s.v.z);
-        return discard(b, reason, t_reached);
+        const double g[3] = {found[0] ? 0.0 : 1.0, found[1] ? 0.0 : 1.0, found[2] ? 0.0 : 1.0};
+        return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t_reached);
     }
     if (flag < 0) {
         b->needs_reinit = 1;
