@@ -23,4 +23,4 @@ def test_readme_gives_exactly_two_commands_and_ci_runs_the_test_one():
 def test_readme_commands_install_what_a_fresh_machine_lacks():
     for command in readme_commands():
         assert "apt-get install" in command and "libsundials-dev" in command
-        assert re.search(r"pip install .*-e \.", command)
+        assert re.search(r"pip install .*-e '?\.", command)
