@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 
 REPO_FMUS = pathlib.Path(__file__).resolve().parent.parent / "fmus"
 SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "src/*", "documentation/**/*")
-SUNDIALS_LIBS = ("cvode", "nvecserial", "sunlinsoldense", "sunmatrixdense")
+SUNDIALS_LIBS = ("cvode", "nvecserial", "sunnonlinsolfixedpoint")
 INSTALL_HINT = {
     "cmake": "apt-get install cmake (or pip install cmake)",
     "compiler": "apt-get install gcc",

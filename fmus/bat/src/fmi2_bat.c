@@ -1,5 +1,7 @@
 /* FMI 2.0 co-simulation interface of the BAT model; SUNDIALS CVODE
-   integrates the model inside fmi2DoStep. */
+   integrates the model inside fmi2DoStep (Adams with fixed-point iteration:
+   the model is not stiff at its nominal winch lag, and a restart after every
+   changed input then needs no Jacobian). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -9,8 +11,7 @@
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
-#include <sunmatrix/sunmatrix_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
 #include "fmi2Functions.h"
 #include "bat_model.h"
@@ -25,6 +26,7 @@ typedef struct {
     int phase;
     int terminated;
     double last_successful_time;
+    double h_last; /* CVODE's last internal step size (0: let CVODE choose) */
 } BatSnapshot;
 
 typedef struct {
@@ -38,8 +40,7 @@ typedef struct {
     SUNContext ctx;
     void *cvode;
     N_Vector y;
-    SUNMatrix A;
-    SUNLinearSolver LS;
+    SUNNonlinearSolver NLS;
 } BatInstance;
 
 #define SNAPSHOT_MAGIC 0x42415431u /* "BAT1" */
@@ -74,6 +75,7 @@ static void set_start_values(BatInstance *b)
     b->s.phase = PHASE_INSTANTIATED;
     b->s.terminated = 0;
     b->s.last_successful_time = 0.0;
+    b->s.h_last = 0.0;
     b->outputs_stale = 1;
     b->needs_reinit = 1;
 }
@@ -134,15 +136,14 @@ static int solver_create(BatInstance *b)
     if (SUNContext_Create(NULL, &b->ctx) != 0)
         return 1;
     b->y = N_VNew_Serial(BAT_NX, b->ctx);
-    b->cvode = CVodeCreate(CV_BDF, b->ctx);
+    b->cvode = CVodeCreate(CV_ADAMS, b->ctx);
     if (!b->y || !b->cvode)
         return 1;
     memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
     if (CVodeInit(b->cvode, cvode_rhs, b->s.time, b->y) != CV_SUCCESS)
         return 1;
-    b->A = SUNDenseMatrix(BAT_NX, BAT_NX, b->ctx);
-    b->LS = SUNLinSol_Dense(b->y, b->A, b->ctx);
-    if (!b->A || !b->LS || CVodeSetLinearSolver(b->cvode, b->LS, b->A) != CV_SUCCESS)
+    b->NLS = SUNNonlinSol_FixedPoint(b->y, 0, b->ctx);
+    if (!b->NLS || CVodeSetNonlinearSolver(b->cvode, b->NLS) != CV_SUCCESS)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
@@ -153,11 +154,10 @@ static int solver_create(BatInstance *b)
 static void solver_free(BatInstance *b)
 {
     if (b->cvode) CVodeFree(&b->cvode);
-    if (b->LS) SUNLinSolFree(b->LS);
-    if (b->A) SUNMatDestroy(b->A);
+    if (b->NLS) SUNNonlinSolFree(b->NLS);
     if (b->y) N_VDestroy(b->y);
     if (b->ctx) SUNContext_Free(&b->ctx);
-    b->cvode = NULL; b->LS = NULL; b->A = NULL; b->y = NULL; b->ctx = NULL;
+    b->cvode = NULL; b->NLS = NULL; b->y = NULL; b->ctx = NULL;
 }
 
 static int solver_reinit(BatInstance *b)
@@ -165,6 +165,9 @@ static int solver_reinit(BatInstance *b)
     memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
     if (CVodeReInit(b->cvode, b->s.time, b->y) != CV_SUCCESS)
         return 1;
+    /* start from the last step size instead of CVODE's estimate: the restart
+       after a changed input then costs no extra right-hand-side evaluations */
+    CVodeSetInitStep(b->cvode, b->s.h_last);
     CVodeSStolerances(b->cvode, b->s.v.rtol, b->s.v.atol);
     CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
     /* the roots are failure conditions; report them only when crossed downward */
@@ -358,10 +361,13 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             logf_(b, fmi2Error, "logStatusError", "fmi2SetReal: %s = %g is not finite", info->name, value[i]);
             return fmi2Error;
         }
-        values[k] = value[i];
+        if (values[k] != value[i]) {
+            /* an unchanged value is no discontinuity: keep CVODE's history */
+            values[k] = value[i];
+            b->outputs_stale = 1;
+            b->needs_reinit = 1;
+        }
     }
-    b->outputs_stale = 1;
-    b->needs_reinit = 1;
     return fmi2OK;
 }
 
@@ -542,6 +548,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     CVodeGetNumSteps(b->cvode, &steps1);
     CVodeGetNumRhsEvals(b->cvode, &rhs1);
     b->s.v.cvode_steps = (double)(steps1 - steps0);
+    if (steps1 > 0) {
+        realtype h_last;
+        CVodeGetLastStep(b->cvode, &h_last);
+        b->s.h_last = h_last;
+    }
     b->s.v.cvode_rhs_evals = (double)(rhs1 - rhs0);
     logf_(b, fmi2OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations", t_end, steps1 - steps0, rhs1 - rhs0);
 
