@@ -1,99 +1,113 @@
-"""Command line: ``codesign build-fmu`` and ``codesign fly``."""
+"""codesign: nested plant/controller co-design over FMUs.
+
+Commands: build-fmu, episode, sweep.
+"""
 from __future__ import annotations
 
 import argparse
 import csv
 import json
 import logging
-import math
 import pathlib
 import sys
-import time
 
 from . import __version__
-from .errors import CodesignError, FMUError, SimulationError, ToolchainError
+from .errors import CodesignError, ToolchainError
 
 log = logging.getLogger("codesign")
-
-FLIGHT_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "Theta", "Phi", "Psi", "L_t", "alpha", "beta",
-                  "v_app", "power_factor", "tension")
-
-
-def _parse_assignments(items):
-    values = {}
-    for item in items or ():
-        name, sep, text = item.partition("=")
-        if not sep or not name:
-            raise FMUError(f"--set {item!r}: expected NAME=VALUE")
-        try:
-            values[name.strip()] = float(text)
-        except ValueError:
-            raise FMUError(f"--set {item!r}: {text!r} is not a number") from None
-    return values
 
 
 def cmd_build_fmu(args):
     from .fmubuild import build_fmu
 
-    path = build_fmu("bat", out=args.out, force=args.force)
-    print(path)
+    print(build_fmu("bat", out=args.out, force=args.force))
     return 0
 
 
-def cmd_fly(args):
-    """Open-loop BAT flight with fixed tethers in the base flow: the plant's
-    own equilibrium (calibration target 1 of docs/bat_model.md)."""
-    from .fmubuild import build_fmu
-    from .plant import FMUPlant
+def _scenario(args):
+    from .scenario import load_scenario
 
-    fmu = pathlib.Path(args.fmu) if args.fmu else build_fmu("bat")
-    params = _parse_assignments(args.set)
-    out_dir = pathlib.Path(args.out) if args.out else None
-    dt = args.dt
-    n_steps = int(round(args.duration / dt))
-    rows, status, reason = [], "ok", ""
-    wall = time.perf_counter()
-    with FMUPlant(fmu, outputs=FLIGHT_OUTPUTS) as plant:
-        y = plant.reset(params)
-        rows.append((0.0, *y))
-        try:
-            for k in range(n_steps):
-                y = plant.step(dt)
-                rows.append((plant.time, *y))
-        except SimulationError as exc:
-            status, reason = "failed", exc.reason
-    wall = time.perf_counter() - wall
-    last = dict(zip(FLIGHT_OUTPUTS, rows[-1][1:]))
-    summary = {
-        "status": status,
-        "reason": reason,
-        "fmu": str(fmu),
-        "parameters": params,
-        "simulated_seconds": rows[-1][0],
-        "wall_seconds": wall,
-        "final": last,
-        "zenith_deg": math.degrees(last["Phi"]),
-    }
-    if out_dir:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        with open(out_dir / "trace.csv", "w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(("time",) + FLIGHT_OUTPUTS)
-            writer.writerows(rows)
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"BAT open-loop flight: {summary['simulated_seconds']:.1f} s simulated in {wall:.2f} s wall")
-    print(f"  zenith {math.degrees(last['Phi']):.2f} deg, azimuth {math.degrees(last['Theta']):.2f} deg, "
-          f"altitude {last['z']:.3f} m, tension {last['tension']:.3f} N, pitch {math.degrees(last['theta']):.2f} deg")
-    if out_dir:
-        print(f"  wrote {out_dir / 'trace.csv'} and {out_dir / 'summary.json'}")
-    if status != "ok":
-        print(f"codesign fly: flight failed: {reason}", file=sys.stderr)
+    scenario = load_scenario(args.scenario, mode=args.mode, assignments=args.set or ())
+    if getattr(args, "fmu", None):
+        scenario.fmu = str(pathlib.Path(args.fmu).resolve())
+    return scenario
+
+
+def cmd_episode(args):
+    """One closed-loop episode at fixed controller parameters."""
+    from .episode import run_episode_on
+
+    if args.duration is not None:
+        args.set = [*(args.set or ()), f"duration={args.duration}"]
+    scenario = _scenario(args)
+    config = scenario.episode_config()
+    result = run_episode_on(scenario.fmu_path(), config)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "trace.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(result.trace_names)
+        writer.writerows(result.trace)
+    summary = {**result.summary(), "scenario": scenario.source, "name": scenario.name, "mode": scenario.mode,
+               "objective": scenario.objective, "window": list(scenario.window), "fmu": str(scenario.fmu_path()),
+               "parameters": scenario.typed()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if not result.ok:
+        print(f"codesign episode: episode failed at t = {result.failure_time:.3f} s: {result.reason}", file=sys.stderr)
         return 1
+    label = "J (eq 22)" if scenario.objective == "quality_of_flight" else "mean power factor (eq 24)"
+    print(f"{scenario.name}: {scenario.mode} flight, {result.simulated_seconds:g} s simulated in "
+          f"{result.wall_seconds:.2f} s wall")
+    print(f"  {label} over [{scenario.window[0]:g}, {scenario.window[1]:g}] s: {result.J:.6g}; "
+          f"mean power factor {result.power_factor_mean:.4f}")
+    print(f"  wrote {out / 'trace.csv'} and {out / 'summary.json'}")
+    return 0
+
+
+def cmd_sweep(args):
+    """Brute-force grid of episodes."""
+    from .executors import LocalExecutor, SerialExecutor
+    from .sweep import best, format_table, parse_axis, run_sweep, write_csv
+
+    axes = [parse_axis(g) for g in args.grid]
+    assignments = list(args.set or ())
+    if args.duration is not None:
+        assignments.append(f"duration={args.duration}")
+    executor = SerialExecutor() if args.workers == 1 else LocalExecutor(args.workers)
+
+    def progress(done, total, point, result):
+        if not args.quiet:
+            value = "failed: " + result.reason if not result.ok else f"J = {result.J:.5g}"
+            print(f"[{done}/{total}] {', '.join(f'{k}={v:g}' for k, v in point.items())}: {value}",
+                  file=sys.stderr, flush=True)
+
+    try:
+        rows = run_sweep(args.scenario, axes, args.mode, assignments, executor, progress)
+    finally:
+        executor.close()
+    from .scenario import load_scenario
+    scenario = load_scenario(args.scenario, mode=args.mode, assignments=assignments)
+    sense = "min" if scenario.objective == "quality_of_flight" else "max"
+    table = format_table(rows)
+    top = best(rows, sense)
+    failed = sum(1 for _, r in rows if not r.ok)
+    lines = [f"Sweep of {scenario.name} ({scenario.mode}, {scenario.objective}, window "
+             f"[{scenario.window[0]:g}, {scenario.window[1]:g}] s), {len(rows)} episodes, {failed} failed", "",
+             table, ""]
+    if top:
+        lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in top[0].items()) + f", J = {top[1].J:.6g}")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_csv(out / "sweep.csv", rows)
+        (out / "sweep.md").write_text(text + "\n")
     return 0
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="codesign", description=__doc__)
+    parser = argparse.ArgumentParser(prog="codesign", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"codesign {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log what happens")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -103,13 +117,27 @@ def build_parser():
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.set_defaults(func=cmd_build_fmu)
 
-    p = sub.add_parser("fly", help="open-loop BAT flight with fixed tethers (plant equilibrium)")
-    p.add_argument("--fmu", help="FMU to fly (default: the bundled BAT, built on demand)")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
-    p.add_argument("--dt", type=float, default=0.025, help="communication step, s (default 0.025)")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="FMU parameter (SI units)")
-    p.add_argument("--out", help="folder for trace.csv and summary.json")
-    p.set_defaults(func=cmd_fly)
+    def scenario_options(p):
+        p.add_argument("scenario", nargs="?", help="scenario TOML (default: the bundled BAT, nominal values)")
+        p.add_argument("--mode", choices=["stationary", "squarewave", "crosswind"], help="flight mode")
+        p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="controller, perturbation, objective or plant parameter (angles in degrees)")
+        p.add_argument("--duration", type=float, help="episode length, s")
+        p.add_argument("--fmu", help="replace the scenario's FMU")
+
+    p = sub.add_parser("episode", help="one closed-loop episode; writes trace.csv and summary.json")
+    scenario_options(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=cmd_episode)
+
+    p = sub.add_parser("sweep", help="brute-force grid of episodes (one per point)")
+    scenario_options(p)
+    p.add_argument("--grid", action="append", required=True, metavar="NAME=LO:HI:N",
+                   help="axis: N values from LO to HI, or NAME=V1,V2,...; repeat for more axes")
+    p.add_argument("--workers", type=int, default=0, help="processes (default: all cores; 1 = serial)")
+    p.add_argument("--out", help="folder for sweep.csv and sweep.md")
+    p.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress lines")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -1,0 +1,166 @@
+"""One experiment: the BAT FMU under closed-loop flight control for a given
+duration, at fixed controller parameters.  The only place that steps the
+plant in a loop.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+from .errors import SimulationError
+from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
+
+__all__ = ["EpisodeConfig", "EpisodeResult", "run_episode", "run_episode_on", "plant_outputs", "BAT_INPUTS",
+           "TRACE_OUTPUTS"]
+
+log = logging.getLogger(__name__)
+
+BAT_INPUTS = ("u_center", "u_stbd", "u_port", "rudder", "v_wind_x", "v_wind_y", "v_wind_z")
+TRACE_OUTPUTS = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "Theta", "Phi", "Psi", "L_t",
+                 "theta_p", "phi_p", "alpha", "beta", "v_app", "power_factor", "tension")
+
+
+@dataclass
+class EpisodeConfig:
+    """Everything one episode needs, in SI units.
+
+    window : (start, end) of the evaluation window of eqs 22/24, s; end
+        defaults to the duration.
+    trace_every : keep every n-th sample in the trace (0: no trace).
+    """
+    mode: str
+    controller: dict
+    perturbation: dict
+    objective: str = "quality_of_flight"
+    weights: tuple = (1.0, 1.0, 1.0)
+    plant: dict = field(default_factory=dict)
+    duration: float = 90.0
+    dt: float = 0.025
+    window: tuple = (30.0, None)
+    trace_every: int = 0
+
+    def window_bounds(self):
+        start, end = self.window
+        end = self.duration if end is None else end
+        if not 0 <= start < end <= self.duration + 1e-9:
+            raise ValueError(f"evaluation window [{start}, {end}] s must lie inside the episode [0, {self.duration}] s")
+        return start, end
+
+    def make_objective(self):
+        if self.objective == "quality_of_flight":
+            return QualityOfFlight(*self.weights)
+        if self.objective == "power_factor":
+            return PowerFactor()
+        raise ValueError(f"unknown objective {self.objective!r}: expected quality_of_flight or power_factor")
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one episode.  J is None when the episode failed."""
+    status: str
+    J: float | None
+    power_factor_mean: float | None
+    simulated_seconds: float
+    wall_seconds: float
+    reason: str = ""
+    failure_time: float | None = None
+    trace_names: tuple = ()
+    trace: list = field(default_factory=list)
+
+    @property
+    def ok(self):
+        return self.status == "ok"
+
+    def summary(self) -> dict:
+        return {"status": self.status, "J": self.J, "power_factor_mean": self.power_factor_mean,
+                "simulated_seconds": self.simulated_seconds, "wall_seconds": self.wall_seconds,
+                "reason": self.reason, "failure_time": self.failure_time}
+
+
+def plant_outputs(extra=()):
+    """The outputs an episode reads from the plant, controller's first."""
+    names = list(FlightController.MEASURED)
+    for n in (*QualityOfFlight.MEASURED, *PowerFactor.MEASURED, *extra):
+        if n not in names:
+            names.append(n)
+    return tuple(names)
+
+
+def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
+    """Runs one closed-loop episode on ``plant`` (an FMUPlant built with
+    inputs BAT_INPUTS and outputs containing plant_outputs()).
+
+    A failure of the plant (discard, error, non-finite outputs) ends the
+    episode with status "failed" and its reason; nothing is raised.
+    """
+    names = plant.output_names
+    index = {n: names.index(n) for n in names}
+    controller = FlightController(config.mode, config.controller, config.dt)
+    perturbation = FlowPerturbation(config.perturbation)
+    objective = config.make_objective()
+    win_start, win_end = config.window_bounds()
+    dt = config.dt
+    n_steps = int(round(config.duration / dt))
+    ic = [index[n] for n in FlightController.MEASURED]
+    io = [index[n] for n in objective.MEASURED]
+    i_pf = index["power_factor"]
+    trace_every = config.trace_every
+    trace = []
+    j_sum = pf_sum = 0.0
+    n_window = 0
+    wall = time.perf_counter()
+    t = 0.0
+    try:
+        y = plant.reset(config.plant)
+        controller.reset()
+        for k in range(n_steps):
+            t = k * dt
+            u = controller(*[y[i] for i in ic]) + perturbation(t)
+            if trace_every and k % trace_every == 0:
+                trace.append((t, *u, *y))
+            y = plant.step(dt, u)
+            t_end = t + dt
+            if win_start < t_end <= win_end + 1e-9:
+                # rectangle rule on the samples at the end of each step
+                j_sum += objective(*[y[i] for i in io])
+                pf_sum += y[i_pf]
+                n_window += 1
+    except SimulationError as exc:
+        wall = time.perf_counter() - wall
+        log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
+        return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
+                             ("time", *BAT_INPUTS, *names), trace)
+    wall = time.perf_counter() - wall
+    if trace_every:
+        trace.append((n_steps * dt, *u, *y))
+    span = n_window * dt
+    J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
+    pf_mean = pf_sum / max(n_window, 1)
+    if not (math.isfinite(J) and span > 0):
+        return EpisodeResult("failed", None, None, n_steps * dt, wall, "empty evaluation window", None,
+                             ("time", *BAT_INPUTS, *names), trace)
+    return EpisodeResult("ok", J, pf_mean, n_steps * dt, wall, "", None, ("time", *BAT_INPUTS, *names), trace)
+
+
+_PLANTS = {}
+
+
+def _plant_for(fmu_path, outputs):
+    """This process's FMUPlant for an FMU and output list, instantiated once
+    and reused with reset() by every later episode."""
+    from .plant import FMUPlant
+
+    key = (str(fmu_path), tuple(outputs))
+    plant = _PLANTS.get(key)
+    if plant is None:
+        plant = _PLANTS[key] = FMUPlant(fmu_path, BAT_INPUTS, outputs, instance_name="episode")
+    return plant
+
+
+def run_episode_on(fmu_path, config: EpisodeConfig) -> EpisodeResult:
+    """run_episode on this process's cached plant (picklable entry point for
+    worker processes)."""
+    outputs = plant_outputs(TRACE_OUTPUTS if config.trace_every else ())
+    return run_episode(_plant_for(fmu_path, outputs), config)

@@ -1,0 +1,115 @@
+"""Brute-force sweeps: one episode per point of a grid over typed parameter
+names (controller, perturbation, objective or plant), in parallel."""
+from __future__ import annotations
+
+import csv
+import itertools
+import logging
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .episode import run_episode_on
+from .scenario import ScenarioError, load_scenario
+
+__all__ = ["GridAxis", "parse_axis", "run_sweep", "format_table"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    name: str
+    values: tuple
+
+
+def parse_axis(text: str) -> GridAxis:
+    """``NAME=LO:HI:N`` (N evenly spaced values) or ``NAME=V1,V2,...``."""
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    try:
+        if not sep or not name:
+            raise ValueError
+        if ":" in spec:
+            lo, hi, n = spec.split(":")
+            n = int(n)
+            if n < 1:
+                raise ValueError
+            values = tuple(float(v) for v in np.linspace(float(lo), float(hi), n))
+        else:
+            values = tuple(float(v) for v in spec.split(","))
+    except ValueError:
+        raise ScenarioError("--grid", text, "expected NAME=LO:HI:N or NAME=V1,V2,...") from None
+    return GridAxis(name, values)
+
+
+def _task(item):
+    fmu, config = item
+    return run_episode_on(fmu, config)
+
+
+def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, progress=None):
+    """Runs the grid; returns a list of (point dict, EpisodeResult) in grid order.
+    Every point's scenario is validated before the first episode starts."""
+    from .executors import SerialExecutor
+
+    points, items = [], []
+    for combo in itertools.product(*[a.values for a in axes]):
+        point = dict(zip([a.name for a in axes], combo))
+        extra = [f"{k}={v!r}" for k, v in point.items()]
+        scenario = load_scenario(scenario_path, mode=mode, assignments=[*assignments, *extra])
+        config = scenario.episode_config()
+        config.trace_every = 0
+        points.append(point)
+        items.append((str(scenario.fmu_path()), config))
+    results = [None] * len(items)
+    executor = executor or SerialExecutor()
+    for done, (i, result) in enumerate(executor.map(_task, items), 1):
+        results[i] = result
+        if progress:
+            progress(done, len(items), points[i], result)
+    return list(zip(points, results))
+
+
+def write_csv(path, rows):
+    names = list(rows[0][0])
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names + ["status", "J", "power_factor_mean", "reason"])
+        for point, r in rows:
+            w.writerow([point[n] for n in names] + [r.status, "" if r.J is None else r.J,
+                                                    "" if r.power_factor_mean is None else r.power_factor_mean,
+                                                    r.reason])
+
+
+def format_table(rows, value="J") -> str:
+    """A markdown table: a column for one axis, a matrix for two."""
+    names = list(rows[0][0])
+
+    def cell(r):
+        v = getattr(r, value)
+        return "fail" if v is None else f"{v:.4g}"
+
+    if len(names) == 1:
+        lines = [f"| {names[0]} | {value} |", "|---|---|"]
+        lines += [f"| {p[names[0]]:g} | {cell(r)} |" for p, r in rows]
+        return "\n".join(lines)
+    if len(names) == 2:
+        a, b = names
+        cols = sorted({p[b] for p, _ in rows})
+        lines = [f"| {a} \\ {b} | " + " | ".join(f"{c:g}" for c in cols) + " |",
+                 "|---|" + "---|" * len(cols)]
+        for va in sorted({p[a] for p, _ in rows}):
+            by_b = {p[b]: r for p, r in rows if p[a] == va}
+            lines.append(f"| {va:g} | " + " | ".join(cell(by_b[c]) for c in cols) + " |")
+        return "\n".join(lines)
+    return "\n".join(f"| {', '.join(f'{k}={v:g}' for k, v in p.items())} | {cell(r)} |" for p, r in rows)
+
+
+def best(rows, sense):
+    ok = [(p, r) for p, r in rows if r.ok]
+    if not ok:
+        return None
+    key = (lambda pr: pr[1].J) if sense == "min" else (lambda pr: -pr[1].J)
+    return min(ok, key=key)
