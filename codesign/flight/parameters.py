@@ -25,9 +25,9 @@ class ParameterSpec:
     """One typed parameter: ``value_si = value * factor``."""
     name: str
     default: float
-    unit: str          # the unit users type
     min: float
     max: float
+    unit: str          # the unit users type
     description: str
     factor: float = 1.0
 
@@ -39,7 +39,7 @@ class ParameterSpec:
 
 
 def _angle(name, default, lo, hi, description):
-    return ParameterSpec(name, default, "deg", lo, hi, description, DEG)
+    return ParameterSpec(name, default, lo, hi, "deg", description, DEG)
 
 
 CONTROLLER_PARAMETERS = {p.name: p for p in [
