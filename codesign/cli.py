@@ -67,7 +67,7 @@ def cmd_episode(args):
 def cmd_sweep(args):
     """Brute-force grid of episodes."""
     from .executors import LocalExecutor, SerialExecutor
-    from .sweep import best, format_table, parse_axis, run_sweep, write_csv
+    from .sweep import best, format_table, parse_axis, reduce_best, run_sweep, write_csv
 
     axes = [parse_axis(g) for g in args.grid]
     assignments = list(args.set or ())
@@ -89,6 +89,12 @@ def cmd_sweep(args):
     scenario = load_scenario(args.scenario, mode=args.mode, assignments=assignments)
     sense = "min" if scenario.objective == "quality_of_flight" else "max"
     table = format_table(rows)
+    if args.best_over:
+        if args.best_over not in rows[0][0]:
+            print(f"codesign sweep: --best-over {args.best_over} is not a --grid axis", file=sys.stderr)
+            return 1
+        table = (f"best {args.best_over} for each point (J @ {args.best_over}):\n\n"
+                 + format_table(reduce_best(rows, args.best_over, sense)))
     top = best(rows, sense)
     failed = sum(1 for _, r in rows if not r.ok)
     lines = [f"Sweep of {scenario.name} ({scenario.mode}, {scenario.objective}, window "
@@ -136,6 +142,7 @@ def build_parser():
                    help="axis: N values from LO to HI, or NAME=V1,V2,...; repeat for more axes")
     p.add_argument("--workers", type=int, default=0, help="processes (default: all cores; 1 = serial)")
     p.add_argument("--out", help="folder for sweep.csv and sweep.md")
+    p.add_argument("--best-over", metavar="NAME", help="tabulate the best value over this axis (and where)")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress lines")
     p.set_defaults(func=cmd_sweep)
     return parser

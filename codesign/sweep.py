@@ -83,13 +83,45 @@ def write_csv(path, rows):
                                                     r.reason])
 
 
+def reduce_best(rows, axis, sense):
+    """Collapses an axis to its best point: one row per combination of the
+    other axes, holding a result whose ``J`` is the best J and whose
+    ``argbest`` is the axis value that gave it."""
+    groups = {}
+    for point, r in rows:
+        key = tuple((k, v) for k, v in point.items() if k != axis)
+        groups.setdefault(key, []).append((point[axis], r))
+    out = []
+    for key, items in groups.items():
+        ok = [(v, r) for v, r in items if r.ok]
+        if ok:
+            v, r = (min if sense == "min" else max)(ok, key=lambda vr: vr[1].J)
+            out.append((dict(key), _Best(r.J, v)))
+        else:
+            out.append((dict(key), _Best(None, None)))
+    return out
+
+
+@dataclass
+class _Best:
+    J: float | None
+    argbest: float | None
+
+    @property
+    def ok(self):
+        return self.J is not None
+
+
 def format_table(rows, value="J") -> str:
     """A markdown table: a column for one axis, a matrix for two."""
     names = list(rows[0][0])
 
     def cell(r):
         v = getattr(r, value)
-        return "fail" if v is None else f"{v:.4g}"
+        if v is None:
+            return "fail"
+        arg = getattr(r, "argbest", None)
+        return f"{v:.4g} @ {arg:g}" if arg is not None else f"{v:.4g}"
 
     if len(names) == 1:
         lines = [f"| {names[0]} | {value} |", "|---|---|"]

@@ -97,7 +97,7 @@ def test_state_round_trip_reproduces_outputs_exactly(bat_plant):
 
     def drive(k):
         t = k * DT
-        return [0.01 * math.sin(t), -0.01 * math.sin(t), 0.005, 0.05 * math.cos(t), 0.03 * math.sin(2 * t)]
+        return [0.003 * math.sin(t), -0.003 * math.sin(t), 0.002, 0.05 * math.cos(t), 0.03 * math.sin(2 * t)]
 
     for k in range(80):
         plant.step(DT, drive(k))

@@ -19,9 +19,13 @@ def simulate(plant, params, seconds, inputs=None):
     return np.array(rows)
 
 
-# a conical swing (Theta' near sqrt(F / (M L cos Phi))) keeps clear of the
-# vertical, where the tether angles of eq 9 are singular
-CONICAL = dict(STILL_WATER, Phi0=0.4, Theta0=0.3, Psi0=0.2, dTheta0=1.8, dPhi0=0.05, dPsi0=0.1)
+# A conical swing keeps clear of the vertical, where the tether angles of eq 9
+# are singular; Psi' near -Theta' keeps the tethers from winding up.  Fast
+# swings twist an anisotropic body past the weak nominal trifilar, so this
+# one has isotropic (added) inertia and wider-set tethers; the centre of
+# mass, centre of buoyancy and bridle stay apart.
+CONICAL = dict(STILL_WATER, Phi0=0.4, Theta0=0.3, Psi0=-0.2, dTheta0=2.0, dPhi0=0.05, dPsi0=-1.9,
+               gyration_x=0.03, ca_axial=0.65, ca_rotation=0.0, l_sep_long=0.15, l_sep_lat=0.15)
 
 
 def test_energy_is_conserved_without_flow_aerodynamics_damping_or_winching(bat_plant):
@@ -31,7 +35,7 @@ def test_energy_is_conserved_without_flow_aerodynamics_damping_or_winching(bat_p
     drift = (energy.max() - energy.min()) / abs(energy[0])
     assert drift < 1e-6
     # the motion is genuinely three-dimensional and the tether stays taut
-    assert np.ptp(y[:, 1]) > 0.03 and np.ptp(y[:, 2]) > 1.0 and np.ptp(y[:, 3]) > 0.1
+    assert np.ptp(y[:, 1]) > 0.05 and np.ptp(y[:, 2]) > 1.0 and np.ptp(y[:, 3]) > 1.0
     assert y[:, 4].min() > 0
 
 
@@ -44,15 +48,16 @@ def test_energy_drifts_when_damping_is_on(bat_plant):
 
 def conical_pendulum(bat_plant, rate_factor):
     """Centre of mass, centre of buoyancy and bridle coincide, isotropic mass
-    and added mass: a point mass M = m + m_a on a tether of length L, pushed
-    up by the net buoyancy F = B - W.  Steady conical motion at zenith Phi
-    needs Theta'^2 = F / (M L cos Phi).  Returns the zenith history."""
+    and added mass, isotropic inertia I = m k^2: a body on a tether of length
+    L pushed up by the net buoyancy F = B - W.  Steady conical motion at
+    zenith Phi without winding the tethers (Psi' = -Theta' = -w) needs
+    w^2 = F L / ((m + m_a) L^2 cos Phi + I).  Returns the zenith history."""
     rho, V, nb, g, k, L, ca, phi0 = 1000.0, 1.7e-4, 0.4, 9.81, 0.03, 0.5, 0.5, 0.35
     m = rho * V / (1 + nb)
-    rate = math.sqrt((rho * V - m) * g / ((m + ca * rho * V) * L * math.cos(phi0)))
-    params = dict(STILL_WATER, Phi0=phi0, dTheta0=rate * rate_factor, x_cm=0.5, x_cb=0.5, x_bridle=0.5,
-                  z_bridle=0.0, z_cm=0.0, ca_axial=ca, ca_transverse=ca, ca_rotation=0.0, gyration_x=k,
-                  gyration_yz=k, L_t0=L, net_buoyancy=nb, body_volume=V)
+    w = math.sqrt((rho * V - m) * g * L / ((m + ca * rho * V) * L**2 * math.cos(phi0) + m * k**2))
+    params = dict(STILL_WATER, Phi0=phi0, dTheta0=w * rate_factor, dPsi0=-w * rate_factor, x_cm=0.5, x_cb=0.5,
+                  x_bridle=0.5, z_bridle=0.0, z_cm=0.0, ca_axial=ca, ca_transverse=ca, ca_rotation=0.0,
+                  gyration_x=k, gyration_yz=k, L_t0=L, net_buoyancy=nb, body_volume=V)
     return simulate(bat_plant(outputs=["Phi", "dTheta"]), params, 20.0)
 
 
@@ -80,8 +85,8 @@ def test_mirrored_inputs_and_flow_give_mirrored_trajectories(bat_plant):
     plant = bat_plant(inputs, outputs)
 
     def drive(t):
-        return [0.01 * math.sin(t), 0.02 * math.sin(1.3 * t), -0.015 * math.cos(0.7 * t),
-                0.1 * math.sin(0.5 * t), 0.6 + 0.05 * math.sin(2 * t), 0.06 * math.sin(3 * t), 0.01]
+        return [0.002 * math.sin(t), 0.004 * math.sin(1.3 * t), -0.003 * math.cos(0.7 * t),
+                0.05 * math.sin(0.5 * t), 0.6 + 0.05 * math.sin(2 * t), 0.06 * math.sin(3 * t), 0.01]
 
     def mirrored(t):
         c, s, p, rud, vx, vy, vz = drive(t)
@@ -113,16 +118,18 @@ def test_tether_kinematics_follow_eqs_2_to_5_and_the_winch_lag(bat_plant):
 
 def test_open_loop_equilibrium_calibration_target_1(bat_plant):
     """Steady base flow, fixed tethers: the body settles with a taut tether
-    at a zenith between 10 and 40 degrees."""
-    outputs = ["Phi", "dPhi", "Theta", "tension", "power_factor", "z"]
-    y = simulate(bat_plant(outputs=outputs), {"Phi0": 0.2, "Theta0": 0.1, "Psi0": 0.1}, 90.0)
-    last = y[-400:]
+    at a zenith between 10 and 40 degrees, and a lateral disturbance dies out."""
+    outputs = ["Phi", "dPhi", "Theta", "twist", "tension", "power_factor"]
+    y = simulate(bat_plant(outputs=outputs), {"Phi0": 0.25, "Theta0": 0.05, "Psi0": 0.05}, 240.0)
+    n = int(30 / DT)
+    early, last = y[n:2 * n], y[-n:]
     phi = np.degrees(last[:, 0])
     assert 10 < phi.mean() < 40
-    assert np.ptp(phi) < 0.01 and np.abs(last[:, 1]).max() < 1e-3   # settled
-    assert np.abs(last[:, 2]).max() < 1e-3                           # lateral mode decayed
-    assert last[:, 3].min() > 0.1                                    # tension, N
-    assert last[-1, 4] == pytest.approx(1.0, abs=1e-3)               # at rest: v_app = v_w (eq 23)
+    assert np.ptp(phi) < 0.1 and np.abs(last[:, 1]).max() < 1e-3          # settled
+    for col in (2, 3):                                                      # lateral mode decays
+        assert np.abs(last[:, col]).max() < 0.1 * np.abs(early[:, col]).max()
+    assert last[:, 4].min() > 0.1                                           # tension, N
+    assert last[-1, 5] == pytest.approx(1.0, abs=1e-2)                      # nearly at rest: v_app = v_w (eq 23)
 
 
 def test_more_stabiliser_area_adds_drag_and_leans_the_tether(bat_plant):

@@ -13,8 +13,10 @@ It rewrites fmus/bat/src/bat_generated.c and bat_generated.h.  The model:
   R_GN = diag(-1, 1, -1) turns the aerospace body frame (x forward/upstream,
   y starboard, z down) into the ground frame (x downstream, z up);
 * bridle point p_B = L_eff e_t, e_t = Rz(Theta) Ry(Phi) e_z, with the
-  trifilar shortening L_eff = sqrt(L_t^2 - 2 r_t^2 (1 - cos Psi)) that makes
-  the twist restoring moment come out of the Lagrangian (conservative);
+  trifilar shortening L_eff = sqrt(L_t^2 - 2 r_t^2 (1 - cos(Theta + Psi)))
+  that makes the twist restoring moment come out of the Lagrangian
+  (conservative); Theta + Psi is the twist of the body's tether attachments
+  against the ground's (the turn left after a minimal tilt onto the tether);
 * kinetic energy of the rigid body about its centre of mass plus the fluid
   kinetic energy of the added mass, taken on the velocity relative to a
   uniform current U (Kirchhoff; exact for a uniform current held constant,
@@ -84,7 +86,11 @@ def model():
     omega = W * qd
 
     e_t = rot_z(Th) * rot_y(Ph) * ez
-    L_eff = sp.sqrt(L**2 - 2 * rt2 * (1 - sp.cos(Ps)))
+    # Rz(Th) Ry(Ph) Rz(Ps) = [Rz(Th) Ry(Ph) Rz(-Th)] Rz(Th + Ps): a minimal
+    # tilt of the vertical onto the tether, then a turn Th + Ps about it,
+    # which is the twist of the body's attachments against the ground's
+    twist = Th + Ps
+    L_eff = sp.sqrt(L**2 - 2 * rt2 * (1 - sp.cos(twist)))
     p_B = L_eff * e_t
     J_B = p_B.jacobian(q)
 

@@ -59,7 +59,7 @@
       <Real unit="1" start="0.48" min="0.01" max="0.99"/>
     </ScalarVariable>
     <!-- 5 --><ScalarVariable name="net_buoyancy" valueReference="5" description="Net buoyancy (B - W) / W" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="0.4" min="0.01" max="3.0"/>
+      <Real unit="1" start="0.25" min="0.01" max="3.0"/>
     </ScalarVariable>
     <!-- 6 --><ScalarVariable name="body_length" valueReference="6" description="Hull (shroud) length, nose to tail" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.107" min="0.01" max="10.0"/>
@@ -110,13 +110,13 @@
       <Real unit="1/rad" start="2.5" min="0.0" max="10.0"/>
     </ScalarVariable>
     <!-- 22 --><ScalarVariable name="alpha_stall_body" valueReference="22" description="Hull stall incidence" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.2617993877991494" min="0.017453292519943295" max="0.7853981633974483"/>
+      <Real unit="rad" displayUnit="deg" start="0.3490658503988659" min="0.017453292519943295" max="0.7853981633974483"/>
     </ScalarVariable>
     <!-- 23 --><ScalarVariable name="CD0_body" valueReference="23" description="Hull zero-incidence drag coefficient on the frontal area" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="0.15" min="0.0" max="5.0"/>
+      <Real unit="1" start="0.1" min="0.0" max="5.0"/>
     </ScalarVariable>
     <!-- 24 --><ScalarVariable name="CT_turbine" valueReference="24" description="Turbine thrust coefficient on the frontal area" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="0.2" min="0.0" max="2.0"/>
+      <Real unit="1" start="0.0" min="0.0" max="2.0"/>
     </ScalarVariable>
     <!-- 25 --><ScalarVariable name="x_ac_body" valueReference="25" description="Hull aerodynamic centre behind the nose, fraction of body length" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.25" min="0.0" max="1.0"/>
@@ -128,7 +128,7 @@
       <Real unit="m2" start="0.002" min="0.0" max="10.0"/>
     </ScalarVariable>
     <!-- 28 --><ScalarVariable name="A_V0" valueReference="28" description="Nominal vertical-stabiliser area" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m2" start="0.003" min="0.0" max="10.0"/>
+      <Real unit="m2" start="0.006" min="0.0" max="10.0"/>
     </ScalarVariable>
     <!-- 29 --><ScalarVariable name="AR_H" valueReference="29" description="Horizontal-stabiliser aspect ratio" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="3.0" min="0.1" max="20.0"/>
@@ -154,191 +154,198 @@
     <!-- 36 --><ScalarVariable name="oswald" valueReference="36" description="Oswald efficiency of the stabilisers" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.8" min="0.1" max="1.0"/>
     </ScalarVariable>
-    <!-- 37 --><ScalarVariable name="rudder_effectiveness" valueReference="37" description="Rudder flap effectiveness d(alpha)/d(delta)" causality="parameter" variability="fixed" initial="exact">
+    <!-- 37 --><ScalarVariable name="downwash_H" valueReference="37" description="Downwash gradient d(epsilon)/d(alpha) of the hull at the horizontal stabilisers" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.7" min="0.0" max="1.5"/>
+    </ScalarVariable>
+    <!-- 38 --><ScalarVariable name="incidence_H" valueReference="38" description="Rigging incidence of the horizontal stabilisers" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="-0.05235987755982989" min="-0.3490658503988659" max="0.3490658503988659"/>
+    </ScalarVariable>
+    <!-- 39 --><ScalarVariable name="rudder_effectiveness" valueReference="39" description="Rudder flap effectiveness d(alpha)/d(delta)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.5" min="0.0" max="1.0"/>
     </ScalarVariable>
-    <!-- 38 --><ScalarVariable name="tau_winch" valueReference="38" description="Winch speed time constant" causality="parameter" variability="fixed" initial="exact">
+    <!-- 40 --><ScalarVariable name="tau_winch" valueReference="40" description="Winch speed time constant" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.05" min="0.001" max="10.0"/>
     </ScalarVariable>
-    <!-- 39 --><ScalarVariable name="u_max" valueReference="39" description="Winch speed limit" causality="parameter" variability="fixed" initial="exact">
+    <!-- 41 --><ScalarVariable name="u_max" valueReference="41" description="Winch speed limit" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" start="0.05" min="0.0001" max="10.0"/>
     </ScalarVariable>
-    <!-- 40 --><ScalarVariable name="twist_damping" valueReference="40" description="Viscous damping of the twist about the tether axis" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="N.m.s/rad" start="2e-05" min="0.0" max="10.0"/>
+    <!-- 42 --><ScalarVariable name="twist_damping" valueReference="42" description="Viscous damping of the twist about the tether axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" start="0.0001" min="0.0" max="10.0"/>
     </ScalarVariable>
-    <!-- 41 --><ScalarVariable name="rho" valueReference="41" description="Fluid density" causality="parameter" variability="fixed" initial="exact">
+    <!-- 43 --><ScalarVariable name="rho" valueReference="43" description="Fluid density" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg/m3" start="1000.0" min="0.1" max="2000.0"/>
     </ScalarVariable>
-    <!-- 42 --><ScalarVariable name="g" valueReference="42" description="Gravitational acceleration" causality="parameter" variability="fixed" initial="exact">
+    <!-- 44 --><ScalarVariable name="g" valueReference="44" description="Gravitational acceleration" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s2" start="9.81" min="0.0" max="20.0"/>
     </ScalarVariable>
-    <!-- 43 --><ScalarVariable name="L_t0" valueReference="43" description="Initial lumped tether length (eq 4)" causality="parameter" variability="fixed" initial="exact">
+    <!-- 45 --><ScalarVariable name="L_t0" valueReference="45" description="Initial lumped tether length (eq 4)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.5" min="0.01" max="100.0"/>
     </ScalarVariable>
-    <!-- 44 --><ScalarVariable name="theta_p0" valueReference="44" description="Initial induced pitch (eq 3)" causality="parameter" variability="fixed" initial="exact">
+    <!-- 46 --><ScalarVariable name="theta_p0" valueReference="46" description="Initial induced pitch (eq 3)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.0" min="-1.0471975511965976" max="1.0471975511965976"/>
     </ScalarVariable>
-    <!-- 45 --><ScalarVariable name="phi_p0" valueReference="45" description="Initial induced roll (eq 2)" causality="parameter" variability="fixed" initial="exact">
+    <!-- 47 --><ScalarVariable name="phi_p0" valueReference="47" description="Initial induced roll (eq 2)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.0" min="-1.0471975511965976" max="1.0471975511965976"/>
     </ScalarVariable>
-    <!-- 46 --><ScalarVariable name="Theta0" valueReference="46" description="Initial azimuth" causality="parameter" variability="fixed" initial="exact">
+    <!-- 48 --><ScalarVariable name="Theta0" valueReference="48" description="Initial azimuth" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.0" min="-3.141592653589793" max="3.141592653589793"/>
     </ScalarVariable>
-    <!-- 47 --><ScalarVariable name="Phi0" valueReference="47" description="Initial zenith" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" displayUnit="deg" start="0.3490658503988659" min="0.01" max="1.4835298641951802"/>
+    <!-- 49 --><ScalarVariable name="Phi0" valueReference="49" description="Initial zenith" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="0.20943951023931956" min="0.01" max="1.4835298641951802"/>
     </ScalarVariable>
-    <!-- 48 --><ScalarVariable name="Psi0" valueReference="48" description="Initial twist" causality="parameter" variability="fixed" initial="exact">
+    <!-- 50 --><ScalarVariable name="Psi0" valueReference="50" description="Initial twist" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" displayUnit="deg" start="0.0" min="-1.5707963267948966" max="1.5707963267948966"/>
     </ScalarVariable>
-    <!-- 49 --><ScalarVariable name="dTheta0" valueReference="49" description="Initial azimuth rate" causality="parameter" variability="fixed" initial="exact">
+    <!-- 51 --><ScalarVariable name="dTheta0" valueReference="51" description="Initial azimuth rate" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     </ScalarVariable>
-    <!-- 50 --><ScalarVariable name="dPhi0" valueReference="50" description="Initial zenith rate" causality="parameter" variability="fixed" initial="exact">
+    <!-- 52 --><ScalarVariable name="dPhi0" valueReference="52" description="Initial zenith rate" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     </ScalarVariable>
-    <!-- 51 --><ScalarVariable name="dPsi0" valueReference="51" description="Initial twist rate" causality="parameter" variability="fixed" initial="exact">
+    <!-- 53 --><ScalarVariable name="dPsi0" valueReference="53" description="Initial twist rate" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     </ScalarVariable>
-    <!-- 52 --><ScalarVariable name="rtol" valueReference="52" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact">
+    <!-- 54 --><ScalarVariable name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="1e-06" min="1e-12" max="0.01"/>
     </ScalarVariable>
-    <!-- 53 --><ScalarVariable name="atol" valueReference="53" description="CVODE absolute tolerance (states in SI units)" causality="parameter" variability="fixed" initial="exact">
+    <!-- 55 --><ScalarVariable name="atol" valueReference="55" description="CVODE absolute tolerance (states in SI units)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="1e-08" min="1e-14" max="0.01"/>
     </ScalarVariable>
-    <!-- 54 --><ScalarVariable name="max_steps" valueReference="54" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact">
+    <!-- 56 --><ScalarVariable name="max_steps" valueReference="56" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="5000.0" min="10.0" max="10000000.0"/>
     </ScalarVariable>
-    <!-- 55 --><ScalarVariable name="u_center" valueReference="55" description="Commanded release speed of the centre (forward) tether" causality="input" variability="continuous">
+    <!-- 57 --><ScalarVariable name="u_center" valueReference="57" description="Commanded release speed of the centre (forward) tether" causality="input" variability="continuous">
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
-    <!-- 56 --><ScalarVariable name="u_stbd" valueReference="56" description="Commanded release speed of the starboard tether" causality="input" variability="continuous">
+    <!-- 58 --><ScalarVariable name="u_stbd" valueReference="58" description="Commanded release speed of the starboard tether" causality="input" variability="continuous">
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
-    <!-- 57 --><ScalarVariable name="u_port" valueReference="57" description="Commanded release speed of the port tether" causality="input" variability="continuous">
+    <!-- 59 --><ScalarVariable name="u_port" valueReference="59" description="Commanded release speed of the port tether" causality="input" variability="continuous">
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
-    <!-- 58 --><ScalarVariable name="rudder" valueReference="58" description="Rudder deflection; positive moves the trailing edge to port" causality="input" variability="continuous">
+    <!-- 60 --><ScalarVariable name="rudder" valueReference="60" description="Rudder deflection; positive moves the trailing edge to port" causality="input" variability="continuous">
       <Real unit="rad" displayUnit="deg" start="0.0"/>
     </ScalarVariable>
-    <!-- 59 --><ScalarVariable name="v_wind_x" valueReference="59" description="Flow velocity at the body, ground x (downstream)" causality="input" variability="continuous">
+    <!-- 61 --><ScalarVariable name="v_wind_x" valueReference="61" description="Flow velocity at the body, ground x (downstream)" causality="input" variability="continuous">
       <Real unit="m/s" start="0.606"/>
     </ScalarVariable>
-    <!-- 60 --><ScalarVariable name="v_wind_y" valueReference="60" description="Flow velocity at the body, ground y" causality="input" variability="continuous">
+    <!-- 62 --><ScalarVariable name="v_wind_y" valueReference="62" description="Flow velocity at the body, ground y" causality="input" variability="continuous">
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
-    <!-- 61 --><ScalarVariable name="v_wind_z" valueReference="61" description="Flow velocity at the body, ground z (up)" causality="input" variability="continuous">
+    <!-- 63 --><ScalarVariable name="v_wind_z" valueReference="63" description="Flow velocity at the body, ground z (up)" causality="input" variability="continuous">
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
-    <!-- 62 --><ScalarVariable name="x" valueReference="62" description="Centre of mass, ground x (downstream)" causality="output" variability="continuous">
+    <!-- 64 --><ScalarVariable name="x" valueReference="64" description="Centre of mass, ground x (downstream)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 63 --><ScalarVariable name="y" valueReference="63" description="Centre of mass, ground y" causality="output" variability="continuous">
+    <!-- 65 --><ScalarVariable name="y" valueReference="65" description="Centre of mass, ground y" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 64 --><ScalarVariable name="z" valueReference="64" description="Centre of mass, ground z (altitude)" causality="output" variability="continuous">
+    <!-- 66 --><ScalarVariable name="z" valueReference="66" description="Centre of mass, ground z (altitude)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 65 --><ScalarVariable name="u" valueReference="65" description="Centre-of-mass velocity, ground x" causality="output" variability="continuous">
+    <!-- 67 --><ScalarVariable name="u" valueReference="67" description="Centre-of-mass velocity, ground x" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 66 --><ScalarVariable name="v" valueReference="66" description="Centre-of-mass velocity, ground y" causality="output" variability="continuous">
+    <!-- 68 --><ScalarVariable name="v" valueReference="68" description="Centre-of-mass velocity, ground y" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 67 --><ScalarVariable name="w" valueReference="67" description="Centre-of-mass velocity, ground z" causality="output" variability="continuous">
+    <!-- 69 --><ScalarVariable name="w" valueReference="69" description="Centre-of-mass velocity, ground z" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 68 --><ScalarVariable name="phi" valueReference="68" description="Body roll (positive starboard down)" causality="output" variability="continuous">
+    <!-- 70 --><ScalarVariable name="phi" valueReference="70" description="Body roll (positive starboard down)" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 69 --><ScalarVariable name="theta" valueReference="69" description="Body pitch (positive nose up)" causality="output" variability="continuous">
+    <!-- 71 --><ScalarVariable name="theta" valueReference="71" description="Body pitch (positive nose up)" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 70 --><ScalarVariable name="psi" valueReference="70" description="Body yaw from the upstream direction" causality="output" variability="continuous">
+    <!-- 72 --><ScalarVariable name="psi" valueReference="72" description="Body yaw from the upstream direction" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 71 --><ScalarVariable name="p" valueReference="71" description="Body roll rate" causality="output" variability="continuous">
+    <!-- 73 --><ScalarVariable name="p" valueReference="73" description="Body roll rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 72 --><ScalarVariable name="q" valueReference="72" description="Body pitch rate" causality="output" variability="continuous">
+    <!-- 74 --><ScalarVariable name="q" valueReference="74" description="Body pitch rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 73 --><ScalarVariable name="r" valueReference="73" description="Body yaw rate" causality="output" variability="continuous">
+    <!-- 75 --><ScalarVariable name="r" valueReference="75" description="Body yaw rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 74 --><ScalarVariable name="Theta" valueReference="74" description="Tether azimuth" causality="output" variability="continuous">
+    <!-- 76 --><ScalarVariable name="Theta" valueReference="76" description="Tether azimuth" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 75 --><ScalarVariable name="Phi" valueReference="75" description="Tether zenith" causality="output" variability="continuous">
+    <!-- 77 --><ScalarVariable name="Phi" valueReference="77" description="Tether zenith" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 76 --><ScalarVariable name="Psi" valueReference="76" description="Twist about the tether axis" causality="output" variability="continuous">
+    <!-- 78 --><ScalarVariable name="Psi" valueReference="78" description="Twist about the tether axis" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 77 --><ScalarVariable name="dTheta" valueReference="77" description="Tether azimuth rate" causality="output" variability="continuous">
+    <!-- 79 --><ScalarVariable name="twist" valueReference="79" description="Twist of the body's tether attachments against the ground's, Theta + Psi" causality="output" variability="continuous">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- 80 --><ScalarVariable name="dTheta" valueReference="80" description="Tether azimuth rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 78 --><ScalarVariable name="dPhi" valueReference="78" description="Tether zenith rate" causality="output" variability="continuous">
+    <!-- 81 --><ScalarVariable name="dPhi" valueReference="81" description="Tether zenith rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 79 --><ScalarVariable name="dPsi" valueReference="79" description="Twist rate" causality="output" variability="continuous">
+    <!-- 82 --><ScalarVariable name="dPsi" valueReference="82" description="Twist rate" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
-    <!-- 80 --><ScalarVariable name="L_t" valueReference="80" description="Lumped tether length (eq 4)" causality="output" variability="continuous">
+    <!-- 83 --><ScalarVariable name="L_t" valueReference="83" description="Lumped tether length (eq 4)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 81 --><ScalarVariable name="theta_p" valueReference="81" description="Induced pitch (eq 3)" causality="output" variability="continuous">
+    <!-- 84 --><ScalarVariable name="theta_p" valueReference="84" description="Induced pitch (eq 3)" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 82 --><ScalarVariable name="phi_p" valueReference="82" description="Induced roll (eq 2)" causality="output" variability="continuous">
+    <!-- 85 --><ScalarVariable name="phi_p" valueReference="85" description="Induced roll (eq 2)" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 83 --><ScalarVariable name="l1" valueReference="83" description="Centre (forward) tether length" causality="output" variability="continuous">
+    <!-- 86 --><ScalarVariable name="l1" valueReference="86" description="Centre (forward) tether length" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 84 --><ScalarVariable name="l2" valueReference="84" description="Starboard tether length" causality="output" variability="continuous">
+    <!-- 87 --><ScalarVariable name="l2" valueReference="87" description="Starboard tether length" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 85 --><ScalarVariable name="l3" valueReference="85" description="Port tether length" causality="output" variability="continuous">
+    <!-- 88 --><ScalarVariable name="l3" valueReference="88" description="Port tether length" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- 86 --><ScalarVariable name="speed_center" valueReference="86" description="Actual centre tether speed" causality="output" variability="continuous">
+    <!-- 89 --><ScalarVariable name="speed_center" valueReference="89" description="Actual centre tether speed" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 87 --><ScalarVariable name="speed_stbd" valueReference="87" description="Actual starboard tether speed" causality="output" variability="continuous">
+    <!-- 90 --><ScalarVariable name="speed_stbd" valueReference="90" description="Actual starboard tether speed" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 88 --><ScalarVariable name="speed_port" valueReference="88" description="Actual port tether speed" causality="output" variability="continuous">
+    <!-- 91 --><ScalarVariable name="speed_port" valueReference="91" description="Actual port tether speed" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 89 --><ScalarVariable name="alpha" valueReference="89" description="Angle of attack at the turbine" causality="output" variability="continuous">
+    <!-- 92 --><ScalarVariable name="alpha" valueReference="92" description="Angle of attack at the turbine" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 90 --><ScalarVariable name="beta" valueReference="90" description="Sideslip at the turbine" causality="output" variability="continuous">
+    <!-- 93 --><ScalarVariable name="beta" valueReference="93" description="Sideslip at the turbine" causality="output" variability="continuous">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <!-- 91 --><ScalarVariable name="v_app" valueReference="91" description="Apparent flow speed at the turbine" causality="output" variability="continuous">
+    <!-- 94 --><ScalarVariable name="v_app" valueReference="94" description="Apparent flow speed at the turbine" causality="output" variability="continuous">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <!-- 92 --><ScalarVariable name="power_factor" valueReference="92" description="Power factor (|v_app| / |v_w|)^3 (eq 23)" causality="output" variability="continuous">
+    <!-- 95 --><ScalarVariable name="power_factor" valueReference="95" description="Power factor (|v_app| / |v_w|)^3 (eq 23)" causality="output" variability="continuous">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- 93 --><ScalarVariable name="tension" valueReference="93" description="Tether tension (total of the three tethers)" causality="output" variability="continuous">
+    <!-- 96 --><ScalarVariable name="tension" valueReference="96" description="Tether tension (total of the three tethers)" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- 94 --><ScalarVariable name="energy" valueReference="94" description="Kinetic (rigid body and added mass) plus potential energy" causality="output" variability="continuous">
+    <!-- 97 --><ScalarVariable name="energy" valueReference="97" description="Kinetic (rigid body and added mass) plus potential energy" causality="output" variability="continuous">
       <Real unit="J"/>
     </ScalarVariable>
-    <!-- 95 --><ScalarVariable name="cvode_steps" valueReference="95" description="CVODE internal steps in the last doStep" causality="output" variability="continuous">
+    <!-- 98 --><ScalarVariable name="cvode_steps" valueReference="98" description="CVODE internal steps in the last doStep" causality="output" variability="continuous">
       <Real unit="1"/>
     </ScalarVariable>
-    <!-- 96 --><ScalarVariable name="cvode_rhs_evals" valueReference="96" description="Right-hand-side evaluations in the last doStep" causality="output" variability="continuous">
+    <!-- 99 --><ScalarVariable name="cvode_rhs_evals" valueReference="99" description="Right-hand-side evaluations in the last doStep" causality="output" variability="continuous">
       <Real unit="1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="62" dependencies=""/>
-      <Unknown index="63" dependencies=""/>
       <Unknown index="64" dependencies=""/>
       <Unknown index="65" dependencies=""/>
       <Unknown index="66" dependencies=""/>
@@ -372,10 +379,11 @@
       <Unknown index="94" dependencies=""/>
       <Unknown index="95" dependencies=""/>
       <Unknown index="96" dependencies=""/>
+      <Unknown index="97" dependencies=""/>
+      <Unknown index="98" dependencies=""/>
+      <Unknown index="99" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="62"/>
-      <Unknown index="63"/>
       <Unknown index="64"/>
       <Unknown index="65"/>
       <Unknown index="66"/>
@@ -409,6 +417,9 @@
       <Unknown index="94"/>
       <Unknown index="95"/>
       <Unknown index="96"/>
+      <Unknown index="97"/>
+      <Unknown index="98"/>
+      <Unknown index="99"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

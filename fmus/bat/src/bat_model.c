@@ -208,10 +208,11 @@ static void hull_forces(const BatVariables *v, const BatDerived *d, const BatEva
 }
 
 /* One stabiliser: lift and drag in the plane spanned by body x and axis
-   n_axis (2 = z for the horizontal, 1 = y for the vertical stabiliser). */
+   n_axis (2 = z for the horizontal, 1 = y for the vertical stabiliser);
+   incidence_offset adds to the local incidence (rudder, hull downwash). */
 static void stabiliser_forces(const BatVariables *v, const BatEval *ev, const double U_body[3],
                               const double r[3], double area, double aspect, int n_axis,
-                              double deflection, double Q[6])
+                              double incidence_offset, double Q[6])
 {
     double va[3], F[3] = {0, 0, 0};
     const double zero[3] = {0, 0, 0};
@@ -222,7 +223,7 @@ static void stabiliser_forces(const BatVariables *v, const BatEval *ev, const do
     const double V = sqrt(ux * ux + un * un);
     if (V < 1e-12)
         return;
-    const double incidence = atan2(un, ux) - v->rudder_effectiveness * deflection;
+    const double incidence = atan2(un, ux) + incidence_offset;
     double cl, cd;
     wing_coefficients(incidence, aspect, v->alpha_stall_stab, v->stall_sharpness, v->CD0_stab, v->oswald, &cl, &cd);
     const double qA = 0.5 * v->rho * V * V * area * v->aero_scale;
@@ -287,10 +288,18 @@ void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
     double Q[6] = {0, 0, 0, 0, 0, 0};
     if (v->aero_scale > 0.0) {
         hull_forces(v, d, ev, U_body, Q);
-        stabiliser_forces(v, ev, U_body, d->r_H, d->A_H, v->AR_H, 2, 0.0, Q);
-        stabiliser_forces(v, ev, U_body, d->r_V, d->A_V, v->AR_V, 1, v->rudder, Q);
+        /* the hull's lift turns the flow at the tail by -downwash times its incidence */
+        double va[3];
+        air_relative_velocity(ev, U_body, d->r_ac, va);
+        const double alpha_hull = atan2(va[2], fabs(va[0]) + 1e-12);
+        stabiliser_forces(v, ev, U_body, d->r_H, d->A_H, v->AR_H, 2, v->incidence_H - v->downwash_H * alpha_hull, Q);
+        /* the fin stands above the hull's wake: no sidewash */
+        stabiliser_forces(v, ev, U_body, d->r_V, d->A_V, v->AR_V, 1, -v->rudder_effectiveness * v->rudder, Q);
     }
-    Q[2] -= v->twist_damping * qd[2];
+    /* twist damping acts on the twist Theta + Psi (see derive_bat.py) */
+    const double twist_moment = -v->twist_damping * (qd[0] + qd[2]);
+    Q[0] += twist_moment;
+    Q[2] += twist_moment;
 
     double D[9], h[3], aL[3], cL[1], rhs[3], qdd_free[3];
     bat_lagrange(q, qd, ev->qdd, U, &d->inertial, D, h, aL, cL);
@@ -304,7 +313,7 @@ void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
     }
     /* Lagrange multiplier of L_t; dp_B/dL = (L / L_eff) e_t gives the force. */
     const double multiplier = Q[3] - (aL[0] * qdd_free[0] + aL[1] * qdd_free[1] + aL[2] * qdd_free[2] + cL[0]);
-    const double L_eff = sqrt(q[3] * q[3] - 2.0 * d->inertial.rt2 * (1.0 - cos(q[2])));
+    const double L_eff = sqrt(q[3] * q[3] - 2.0 * d->inertial.rt2 * (1.0 - cos(q[0] + q[2])));
     ev->tension = multiplier * L_eff / q[3];
     air_relative_velocity(ev, U_body, d->r_turbine, ev->v_app_body);
 }
@@ -335,6 +344,7 @@ void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX])
     v->psi = atan2(R[3], -R[0]);
     v->p = omega[0]; v->q = omega[1]; v->r = omega[2];
     v->Theta = x[0]; v->Phi = x[1]; v->Psi = x[2];
+    v->twist = x[0] + x[2];
     v->dTheta = x[3]; v->dPhi = x[4]; v->dPsi = x[5];
     v->L_t = ev.q[3]; v->theta_p = ev.q[4]; v->phi_p = ev.q[5];
     v->l1 = x[6]; v->l2 = x[7]; v->l3 = x[8];

@@ -97,8 +97,11 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
 /* Smallest zenith the coordinates of eq 9 represent: at Phi = 0 azimuth and
    twist turn about the same axis and the mass matrix is singular. */
 #define MIN_ZENITH 0.01
+/* Beyond a quarter turn of twist the three tethers would cross each other. */
+#define MAX_TWIST 1.5707963267948966
+#define N_ROOTS 4
 
-/* Root functions: tether tension, altitude of the centre of mass, zenith. */
+/* Root functions: tether tension, altitude of the centre of mass, zenith, twist. */
 static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
 {
     (void)t;
@@ -110,6 +113,7 @@ static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
     g[0] = ev.tension;
     g[1] = ev.pB[2] + ev.R[6] * r[0] + ev.R[7] * r[1] + ev.R[8] * r[2];
     g[2] = N_VGetArrayPointer(y)[1] - MIN_ZENITH;
+    g[3] = MAX_TWIST - fabs(N_VGetArrayPointer(y)[0] + N_VGetArrayPointer(y)[2]);
     return 0;
 }
 
@@ -119,15 +123,18 @@ static void cvode_error_handler(int code, const char *module, const char *functi
     logf_(b, fmi2Warning, "logSolver", "%s/%s (%d): %s", module, function, code, msg);
 }
 
-static const char *failure_reason(const double g[3], char *buffer, size_t n, const BatVariables *v)
+static const char *failure_reason(const double g[N_ROOTS], char *buffer, size_t n, const BatVariables *v)
 {
     if (g[0] <= 0.0)
         snprintf(buffer, n, "the tether went slack (tension %.3g N); the model is outside its validity", g[0]);
     else if (g[1] <= 0.0)
         snprintf(buffer, n, "the body reached the ground (z = %.3g m)", g[1]);
-    else
+    else if (g[2] <= 0.0)
         snprintf(buffer, n, "the zenith Phi = %.3g rad reached %g rad: the tether angles of eq 9 are singular at the vertical",
                  v->Phi, MIN_ZENITH);
+    else
+        snprintf(buffer, n, "the twist Theta + Psi = %.3g rad passed a quarter turn: the three tethers would cross (yaw divergence)",
+                 v->twist);
     return buffer;
 }
 
@@ -147,7 +154,7 @@ static int solver_create(BatInstance *b)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
-    CVodeRootInit(b->cvode, 3, cvode_roots);
+    CVodeRootInit(b->cvode, N_ROOTS, cvode_roots);
     return 0;
 }
 
@@ -171,7 +178,7 @@ static int solver_reinit(BatInstance *b)
     CVodeSStolerances(b->cvode, b->s.v.rtol, b->s.v.atol);
     CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
     /* the roots are failure conditions; report them only when crossed downward */
-    int direction[3] = {-1, -1, -1};
+    int direction[N_ROOTS] = {-1, -1, -1, -1};
     CVodeSetRootDirection(b->cvode, direction);
     b->needs_reinit = 0;
     return 0;
@@ -296,6 +303,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     }
     if (!(b->s.v.Phi > MIN_ZENITH)) {
         logf_(b, fmi2Error, "logStatusError", "Phi0 = %g rad: the zenith must exceed %g rad (the tether angles of eq 9 are singular at the vertical)", b->s.v.Phi, MIN_ZENITH);
+        b->s.phase = PHASE_ERROR;
+        return fmi2Error;
+    }
+    if (!(fabs(b->s.v.twist) < MAX_TWIST)) {
+        logf_(b, fmi2Error, "logStatusError", "Theta0 + Psi0 = %g rad: the twist must stay within a quarter turn", b->s.v.twist);
         b->s.phase = PHASE_ERROR;
         return fmi2Error;
     }
@@ -531,9 +543,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         if (solver_reinit(b))
             return fail(b, "CVodeReInit failed%s", "");
         /* CVODE detects sign changes only; new inputs can start the step invalid */
-        double g[3];
+        double g[N_ROOTS];
         cvode_roots(t, b->y, g, b);
-        if (g[0] <= 0.0 || g[1] <= 0.0 || g[2] <= 0.0) {
+        if (g[0] <= 0.0 || g[1] <= 0.0 || g[2] <= 0.0 || g[3] <= 0.0) {
             refresh_outputs(b);
             return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t);
         }
@@ -566,11 +578,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     b->s.time = t_reached;
     b->outputs_stale = 1;
     if (flag == CV_ROOT_RETURN) {
-        int found[3] = {0, 0, 0};
+        int found[N_ROOTS] = {0, 0, 0, 0};
         CVodeGetRootInfo(b->cvode, found);
         b->needs_reinit = 1;
         refresh_outputs(b);
-        const double g[3] = {found[0] ? 0.0 : 1.0, found[1] ? 0.0 : 1.0, found[2] ? 0.0 : 1.0};
+        double g[N_ROOTS];
+        for (int i = 0; i < N_ROOTS; i++)
+            g[i] = found[i] ? 0.0 : 1.0;
         return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t_reached);
     }
     if (flag < 0) {
