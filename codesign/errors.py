@@ -41,5 +41,8 @@ class SimulationError(CodesignError, RuntimeError):
 
     @property
     def reason(self):
-        """The FMU's last log line, or the message."""
-        return self.log[-1] if self.log else str(self)
+        """The FMU's last log message (without its status and category), or the message."""
+        if not self.log:
+            return str(self)
+        line = self.log[-1]
+        return line.split(": ", 1)[1] if line.startswith("[") and ": " in line else line

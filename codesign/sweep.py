@@ -136,7 +136,9 @@ def format_table(rows, value="J") -> str:
             by_b = {p[b]: r for p, r in rows if p[a] == va}
             lines.append(f"| {va:g} | " + " | ".join(cell(by_b[c]) for c in cols) + " |")
         return "\n".join(lines)
-    return "\n".join(f"| {', '.join(f'{k}={v:g}' for k, v in p.items())} | {cell(r)} |" for p, r in rows)
+    lines = [f"| {', '.join(names)} | {value} |", "|---|---|"]
+    lines += [f"| {', '.join(f'{p[n]:g}' for n in names)} | {cell(r)} |" for p, r in rows]
+    return "\n".join(lines)
 
 
 def best(rows, sense):

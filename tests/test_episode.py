@@ -1,0 +1,141 @@
+"""Closed-loop episodes on the BAT FMU, scenario validation and the episode
+and sweep commands."""
+import json
+import math
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from codesign.episode import run_episode_on
+from codesign.scenario import ScenarioError, load_scenario
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+SCENARIOS = REPO / "scenarios"
+
+
+def episode(scenario, *assignments, mode=None, trace_every=0):
+    sc = load_scenario(scenario, mode=mode, assignments=assignments)
+    config = sc.episode_config()
+    config.trace_every = trace_every
+    return run_episode_on(sc.fmu_path(), config), config
+
+
+def trace_column(result, name):
+    return np.array([row[result.trace_names.index(name)] for row in result.trace])
+
+
+def test_stationary_flight_with_the_perturbation_stays_bounded_for_120_s():
+    result, _ = episode(SCENARIOS / "stationary.toml", "duration=120", trace_every=4)
+    assert result.ok and math.isfinite(result.J) and result.J > 0
+    phi, psi, zenith, z = (trace_column(result, n) for n in ("phi", "psi", "Phi", "z"))
+    late = slice(len(phi) // 4, None)
+    assert np.abs(np.degrees(phi[late])).max() < 5 and np.abs(np.degrees(psi[late])).max() < 5
+    assert 5 < np.degrees(zenith[late]).min() and np.degrees(zenith[late]).max() < 30
+    assert np.abs(z[late] - 0.45).max() < 0.05
+    assert np.ptp(trace_column(result, "Theta")[late]) > 1e-3  # the perturbation does excite it
+
+
+def test_square_wave_crosswind_at_a_good_point_beats_1_2_in_a_short_run():
+    result, _ = episode(SCENARIOS / "squarewave.toml", "a_sq=25", "T_sq=5", "duration=60", "window_start=20")
+    assert result.ok and result.J > 1.2
+    assert result.J == pytest.approx(result.power_factor_mean)
+
+
+def test_an_unstable_corner_is_a_reported_failure_not_a_crash_or_nan(tmp_path):
+    corner = ["x_cm=0.42", "net_buoyancy=0.05", "a_sq=25", "T_sq=15"]
+    result, _ = episode(SCENARIOS / "squarewave.toml", *corner)
+    assert result.status == "failed" and result.J is None and result.power_factor_mean is None
+    assert "twist" in result.reason and 0 < result.failure_time < 90
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", str(SCENARIOS / "squarewave.toml"),
+                           *sum((["--set", c] for c in corner), []), "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert len(proc.stderr.strip().splitlines()) == 1 and "twist" in proc.stderr and "Traceback" not in proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())  # strict JSON: no NaN
+    assert summary["status"] == "failed" and summary["J"] is None
+
+
+def test_mirrored_square_waves_give_mirrored_lateral_motion():
+    runs = []
+    for sign in (1, -1):
+        sc = load_scenario(SCENARIOS / "squarewave.toml", assignments=["amplitude_scale=0", "duration=30",
+                                                                  "window_start=10"])
+        config = sc.episode_config()
+        config.controller["a_sq"] *= sign
+        config.trace_every = 2
+        runs.append(run_episode_on(sc.fmu_path(), config))
+    a, b = runs
+    assert a.ok and b.ok and a.J == pytest.approx(b.J, rel=1e-6)
+    for name, sign in (("y", -1), ("v", -1), ("phi", -1), ("Theta", -1), ("x", 1), ("z", 1)):
+        np.testing.assert_allclose(trace_column(a, name), sign * trace_column(b, name), atol=1e-7)
+    assert np.ptp(trace_column(a, "y")) > 0.05
+
+
+def test_episode_command_writes_trace_and_summary(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", "--mode", "crosswind",
+                           "--set", "Theta_lim=12", "--duration", "40", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("status", "J", "power_factor_mean", "simulated_seconds", "wall_seconds"):
+        assert key in summary
+    assert summary["status"] == "ok" and summary["simulated_seconds"] == pytest.approx(40)
+    assert summary["parameters"]["controller"]["Theta_lim"] == pytest.approx(12)  # reported as typed, degrees
+    header, *rows = (tmp_path / "trace.csv").read_text().splitlines()
+    assert header.split(",")[:2] == ["time", "u_center"] and len(rows) > 100
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "theta_spp=5"], "unknown name 'theta_spp'; did you mean theta_sp"),
+    (["--set", "theta_sp=80"], "theta_sp: 80 deg is outside [-30, 45] deg"),
+    (["--set", "x_cm=1.5"], "x_cm: 1.5 1 is outside the FMU's declared range [0.01, 0.99]"),
+    (["--set", "theta_sp=abc"], "'abc' is not a number"),
+])
+def test_episode_command_names_bad_input_in_one_line(tmp_path, args, message):
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", *args, "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 1 and message in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("text, field, reason", [
+    ("[plant]\nfmu = 'bundled:bat'\n[plant.parameters]\nK_A = 'big'\n", "plant.parameters.K_A", "expected a number"),
+    ("[flight]\nmode = 'loop'\n", "flight.mode", "'loop' is not one of"),
+    ("[controler]\ntheta_sp = 1\n", "controler", "did you mean controller"),
+    ("[objective]\nkind = 'power'\n", "objective.kind", "not one of"),
+    ("[objective]\nwindow_start = 100\n", "objective.window_start", "must lie inside the episode"),
+    ("[episode]\ntrace_every = -1\n", "episode.trace_every", "whole number"),
+    ("[plant]\nfmu = 'missing.fmu'\n", "plant.fmu", "FMU not found"),
+    ("[controller\n", "", "not valid TOML"),
+])
+def test_scenario_mistakes_name_file_field_and_reason(tmp_path, text, field, reason):
+    path = tmp_path / "broken.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    err = info.value
+    assert err.source == str(path) and err.field == field and reason in err.reason
+    assert str(path) in str(err)
+
+
+def test_bundled_scenarios_load_and_convert_degrees_once():
+    for name in ("stationary", "squarewave", "crosswind"):
+        sc = load_scenario(SCENARIOS / f"{name}.toml")
+        assert sc.mode == ("stationary" if name == "stationary" else name)
+    sc = load_scenario(SCENARIOS / "squarewave.toml", assignments=["a_sq=20", "theta_p0=-5"])
+    assert sc.controller["a_sq"] == pytest.approx(math.radians(20))
+    assert sc.plant["theta_p0"] == pytest.approx(math.radians(-5))
+    assert sc.typed()["plant"]["theta_p0"] == pytest.approx(-5)
+
+
+def test_sweep_command_tabulates_a_grid(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "sweep", str(SCENARIOS / "stationary.toml"), "-q",
+                           "--grid", "theta_sp=6,12", "--duration", "40", "--workers", "1", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rows = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert rows[0].startswith("theta_sp,status,J") and len(rows) == 3
+    assert "| theta_sp | J |" in (tmp_path / "sweep.md").read_text() and "best: theta_sp = " in proc.stdout
