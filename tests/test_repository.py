@@ -24,3 +24,12 @@ def test_readme_commands_install_what_a_fresh_machine_lacks():
     for command in readme_commands():
         assert "apt-get install" in command and "libsundials-dev" in command
         assert re.search(r"pip install .*-e '?\.", command)
+
+
+def test_scenario_documentation_lists_every_parameter():
+    from codesign.flight.parameters import CONTROLLER_PARAMETERS, OBJECTIVE_PARAMETERS, PERTURBATION_PARAMETERS
+
+    doc = (REPO / "docs" / "scenarios.md").read_text()
+    for specs in (CONTROLLER_PARAMETERS, PERTURBATION_PARAMETERS, OBJECTIVE_PARAMETERS):
+        for name in specs:
+            assert f"`{name}`" in doc, name
