@@ -31,7 +31,6 @@ the top functions by internal time.
 from __future__ import annotations
 
 import argparse
-import math
 import pathlib
 import sys
 import time
@@ -144,8 +143,8 @@ def profile_closed_loop(plant, config, top=25):
     prof.disable()
     out = io.StringIO()
     pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)
-    print("\ncProfile of the closed loop (sorted by internal time; cProfile inflates Python-call cost):")
-    print(out.getvalue())
+    return ("\ncProfile of the closed loop (sorted by internal time; cProfile inflates Python-call cost):\n"
+            + out.getvalue())
 
 
 def main(argv=None):
@@ -179,8 +178,7 @@ def main(argv=None):
         t_bare, final_bare = min(runs["bare"], key=lambda r: r[0])
         t_ctrl, J_ctrl = min(runs["ctrl"], key=lambda r: r[0])
         t_ctrl_f, J_ctrl_f = min(runs["ctrl_f"], key=lambda r: r[0])
-        if args.profile:
-            profile_closed_loop(plant, config)
+        profile = profile_closed_loop(plant, config) if args.profile else ""
     finally:
         plant.close()
 
@@ -214,6 +212,8 @@ def main(argv=None):
     print(f"J: closed loop {float(result.J):.12g}, recording run {float(rec_result.J):.12g}, "
           f"controller-only replay {J_ctrl:.12g} / {J_ctrl_f:.12g}; "
           f"recording vs timed final |diff| = {rec_diff:.3g}")
+    if profile:
+        print(profile)
     return 0 if (ok and same) else 1
 
 

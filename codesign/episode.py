@@ -113,14 +113,14 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     wall = time.perf_counter()
     t = 0.0
     try:
-        y = plant.reset(config.plant)
+        y = plant.reset(config.plant).tolist()  # plain floats: faster arithmetic per step
         controller.reset()
         for k in range(n_steps):
             t = k * dt
             u = controller(*[y[i] for i in ic]) + perturbation(t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y))
-            y = plant.step(dt, u)
+            y = plant.step(dt, u).tolist()
             t_end = t + dt
             if win_start < t_end <= win_end + 1e-9:
                 # rectangle rule on the samples at the end of each step
