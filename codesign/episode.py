@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from .errors import SimulationError
 from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
 
-__all__ = ["EpisodeConfig", "EpisodeResult", "run_episode", "run_episode_on", "plant_outputs", "BAT_INPUTS",
+__all__ = ["AdapterSpec", "EpisodeConfig", "EpisodeResult", "run_episode", "run_episode_on", "plant_outputs", "BAT_INPUTS",
            "TRACE_OUTPUTS"]
 
 log = logging.getLogger(__name__)
@@ -23,11 +23,36 @@ TRACE_OUTPUTS = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "Theta", "
 
 
 @dataclass
+class AdapterSpec:
+    """A picklable description of an inner-loop adapter (codesign.inner).
+
+    names : controller parameters it adapts (FlightController.ADAPTABLE)
+    lower, upper, initial : their bounds and starting values, SI
+    settings : keyword settings of the adapter class
+    eval_seconds : length of the evaluation window after convergence (eqs 22, 24, 51), s
+    """
+    kind: str
+    names: tuple
+    lower: tuple
+    upper: tuple
+    initial: tuple
+    settings: dict = field(default_factory=dict)
+    eval_seconds: float = 60.0
+
+    def build(self, sense: str, dt: float):
+        from .inner import make_adapter
+
+        return make_adapter(self.kind, self.names, self.lower, self.upper, sense=sense, dt=dt, **self.settings)
+
+
+@dataclass
 class EpisodeConfig:
     """Everything one episode needs, in SI units.
 
     window : (start, end) of the evaluation window of eqs 22/24, s; end
-        defaults to the duration.
+        defaults to the duration.  With an adapter the window starts at the
+        convergence time t_c and lasts adapter.eval_seconds (eq 51); the
+        duration is then the longest the episode may run.
     trace_every : keep every n-th sample in the trace (0: no trace).
     """
     mode: str
@@ -40,6 +65,7 @@ class EpisodeConfig:
     dt: float = 0.025
     window: tuple = (30.0, None)
     trace_every: int = 0
+    adapter: AdapterSpec | None = None
 
     def window_bounds(self):
         start, end = self.window
@@ -58,7 +84,13 @@ class EpisodeConfig:
 
 @dataclass
 class EpisodeResult:
-    """Outcome of one episode.  J is None when the episode failed."""
+    """Outcome of one episode.  J is None when the episode failed.
+
+    With an adapter: controller holds the converged parameters p_c* (SI),
+    convergence_time t_c (None if convergence had to be forced at the
+    latest time that still leaves the evaluation window) and
+    optimum_variance the adapter's variance of the optimum (eq 90).
+    """
     status: str
     J: float | None
     power_factor_mean: float | None
@@ -68,6 +100,9 @@ class EpisodeResult:
     failure_time: float | None = None
     trace_names: tuple = ()
     trace: list = field(default_factory=list)
+    controller: dict = field(default_factory=dict)
+    convergence_time: float | None = None
+    optimum_variance: float | None = None
 
     @property
     def ok(self):
@@ -76,7 +111,8 @@ class EpisodeResult:
     def summary(self) -> dict:
         return {"status": self.status, "J": self.J, "power_factor_mean": self.power_factor_mean,
                 "simulated_seconds": self.simulated_seconds, "wall_seconds": self.wall_seconds,
-                "reason": self.reason, "failure_time": self.failure_time}
+                "reason": self.reason, "failure_time": self.failure_time,
+                "convergence_time": self.convergence_time, "optimum_variance": self.optimum_variance}
 
 
 def plant_outputs(extra=()):
@@ -92,6 +128,12 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     """Runs one closed-loop episode on ``plant`` (an FMUPlant built with
     inputs BAT_INPUTS and outputs containing plant_outputs()).
 
+    Without an adapter the controller parameters stay fixed and the index is
+    taken over config.window.  With one, the adapter moves its parameters
+    every step from the instantaneous index until it converges at t_c; they
+    are then frozen at its optimum and the index is taken over
+    [t_c, t_c + eval_seconds] (eq 51).
+
     A failure of the plant (discard, error, non-finite outputs) ends the
     episode with status "failed" and its reason; nothing is raised.
     """
@@ -100,16 +142,29 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     controller = FlightController(config.mode, config.controller, config.dt)
     perturbation = FlowPerturbation(config.perturbation)
     objective = config.make_objective()
-    win_start, win_end = config.window_bounds()
     dt = config.dt
     n_steps = int(round(config.duration / dt))
     ic = [index[n] for n in FlightController.MEASURED]
     io = [index[n] for n in objective.MEASURED]
     i_pf = index["power_factor"]
+    spec = config.adapter
+    adapter = spec.build(objective.sense, dt) if spec else None
+    adapted = tuple(spec.names) if spec else ()
+    if adapter is None:
+        win_start, win_end = config.window_bounds()
+    else:
+        for name, value in zip(adapted, spec.initial):
+            controller.set(name, value)
+        adapter.reset(list(spec.initial))
+        win_start, win_end = math.inf, math.inf
+        latest_start = config.duration - spec.eval_seconds  # force convergence here at the latest
     trace_every = config.trace_every
+    trace_names = ("time", *BAT_INPUTS, *names, *adapted)
     trace = []
     j_sum = pf_sum = 0.0
     n_window = 0
+    t_c = None
+    p = list(spec.initial) if spec else []
     wall = time.perf_counter()
     t = 0.0
     try:
@@ -117,31 +172,53 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         controller.reset()
         for k in range(n_steps):
             t = k * dt
+            if adapter is not None and t_c is None:
+                p = adapter.propose(t).tolist()
+                for name, value in zip(adapted, p):
+                    controller.set(name, value)
             u = controller(*[y[i] for i in ic]) + perturbation(t)
             if trace_every and k % trace_every == 0:
-                trace.append((t, *u, *y))
+                trace.append((t, *u, *y, *p))
             y = plant.step(dt, u).tolist()
             t_end = t + dt
+            j_inst = objective(*[y[i] for i in io])
+            if adapter is not None and t_c is None:
+                adapter.observe(t_end, p, j_inst)
+                if adapter.converged or t_end >= latest_start - 1e-9:
+                    t_c = t_end
+                    p = adapter.best().tolist()
+                    for name, value in zip(adapted, p):
+                        controller.set(name, value)
+                    win_start, win_end = t_c, t_c + spec.eval_seconds
+                    converged = adapter.converged
+                continue
             if win_start < t_end <= win_end + 1e-9:
                 # rectangle rule on the samples at the end of each step
-                j_sum += objective(*[y[i] for i in io])
+                j_sum += j_inst
                 pf_sum += y[i_pf]
                 n_window += 1
+            if t_end >= win_end - 1e-9:
+                break
     except SimulationError as exc:
         wall = time.perf_counter() - wall
         log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
         return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
-                             ("time", *BAT_INPUTS, *names), trace)
+                             trace_names, trace, dict(zip(adapted, p)))
     wall = time.perf_counter() - wall
+    t_final = t + dt
     if trace_every:
-        trace.append((n_steps * dt, *u, *y))
+        trace.append((t_final, *u, *y, *p))
     span = n_window * dt
     J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
     pf_mean = pf_sum / max(n_window, 1)
+    extra = {}
+    if adapter is not None:
+        extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
+                     optimum_variance=float(adapter.optimum_variance()))
     if not (math.isfinite(J) and span > 0):
-        return EpisodeResult("failed", None, None, n_steps * dt, wall, "empty evaluation window", None,
-                             ("time", *BAT_INPUTS, *names), trace)
-    return EpisodeResult("ok", J, pf_mean, n_steps * dt, wall, "", None, ("time", *BAT_INPUTS, *names), trace)
+        return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
+                             trace_names, trace, **extra)
+    return EpisodeResult("ok", J, pf_mean, t_final, wall, "", None, trace_names, trace, **extra)
 
 
 _PLANTS = {}

@@ -5,6 +5,9 @@ The cache lives in $CODESIGN_CACHE (default ~/.cache/codesign); each build
 is keyed by the SHA-256 of every source file, the FMI headers and the
 platform, so editing a source rebuilds and nothing else does.  Concurrent
 builds (parallel workers, test sessions) wait on a file lock.
+
+A name is a folder under fmus/ or one of the BUILDS variants: "bat3" is the
+FMI 3.0 build (BAT3.fmu) of the sources in fmus/bat.
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ import platform
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 
 from .errors import ToolchainError
 
@@ -26,7 +30,8 @@ __all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "ch
 log = logging.getLogger(__name__)
 
 REPO_FMUS = pathlib.Path(__file__).resolve().parent.parent / "fmus"
-SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "src/*", "documentation/**/*")
+SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "modelDescription3.xml", "src/*",
+                   "documentation/**/*")
 SUNDIALS_LIBS = ("cvode", "nvecserial", "sunnonlinsolfixedpoint")
 INSTALL_HINT = {
     "cmake": "apt-get install cmake (or pip install cmake)",
@@ -35,9 +40,28 @@ INSTALL_HINT = {
 }
 
 
+@dataclass(frozen=True)
+class Build:
+    """One FMU built from a folder under fmus/."""
+    folder: str   # sources under fmus/
+    model: str    # <model>.fmu, the file the CMake target writes
+    target: str   # CMake target that packages it
+
+
+# names that are not plain folders; any other name is fmus/<name>, target fmu
+BUILDS = {
+    "bat": Build("bat", "BAT", "fmu"),
+    "bat3": Build("bat", "BAT3", "fmu3"),   # FMI 3.0 co-simulation, same sources
+}
+
+
+def _build_spec(name: str) -> Build:
+    return BUILDS.get(name, Build(name, name, "fmu"))
+
+
 def bundled_fmu_dir(name: str = "bat") -> pathlib.Path:
-    """Source folder of a bundled FMU."""
-    path = REPO_FMUS / name
+    """Source folder of a bundled FMU (of a BUILDS variant: its folder)."""
+    path = REPO_FMUS / _build_spec(name).folder
     if not (path / "CMakeLists.txt").is_file():
         raise ToolchainError(f"bundled FMU sources not found at {path}: install codesign from its "
                              "repository (pip install -e .)")
@@ -67,7 +91,7 @@ def source_hash(src: pathlib.Path) -> str:
     for path in _source_files(src):
         digest.update(str(path.relative_to(src)).encode())
         digest.update(path.read_bytes())
-    for header in sorted(fmi_include_dir().glob("fmi2*.h")):
+    for header in sorted(fmi_include_dir().glob("fmi[23]*.h")):
         digest.update(header.read_bytes())
     digest.update(f"{platform.system()}-{platform.machine()}".encode())
     return digest.hexdigest()[:16]
@@ -111,22 +135,22 @@ def build_fmu(name: str = "bat", out: str | os.PathLike | None = None, force: bo
     Parameters
     ----------
     name : str
-        Folder under fmus/.
+        Folder under fmus/, or a BUILDS variant ("bat3": the FMI 3.0 BAT3.fmu).
     out : path, optional
         Also copy the FMU there (a file path, or a folder to put <Model>.fmu in).
     force : bool
         Rebuild even when the cache holds this source hash.
     """
+    spec = _build_spec(name)
     src = bundled_fmu_dir(name)
     key = source_hash(src)
-    model = "BAT" if name == "bat" else name
     target_dir = cache_root() / "fmus" / f"{name}-{key}"
-    fmu = target_dir / f"{model}.fmu"
+    fmu = target_dir / f"{spec.model}.fmu"
     target_dir.parent.mkdir(parents=True, exist_ok=True)
     with open(target_dir.parent / f".{name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if force or not fmu.is_file():
-            _build(src, target_dir, model)
+            _build(src, target_dir, spec.model, spec.target)
         else:
             log.info("using cached %s", fmu)
     if out is not None:
@@ -139,7 +163,7 @@ def build_fmu(name: str = "bat", out: str | os.PathLike | None = None, force: bo
     return fmu
 
 
-def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str):
+def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str, target: str = "fmu"):
     check_toolchain()
     with tempfile.TemporaryDirectory(prefix="codesign-build-") as tmp:
         configure = ["cmake", "-S", str(src), "-B", tmp, f"-DFMI_INCLUDE_DIR={fmi_include_dir()}",
@@ -147,7 +171,7 @@ def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str):
         compiler = _find_compiler()
         if compiler:
             configure.append(f"-DCMAKE_C_COMPILER={compiler}")
-        for cmd in (configure, ["cmake", "--build", tmp, "--target", "fmu", "--parallel", "2"]):
+        for cmd in (configure, ["cmake", "--build", tmp, "--target", target, "--parallel", "2"]):
             log.info("running %s", " ".join(cmd))
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:

@@ -52,6 +52,7 @@ class Scenario:
     controller: dict = field(default_factory=dict)
     perturbation: dict = field(default_factory=dict)
     plant_units: dict = field(default_factory=dict)  # name -> (typed unit, factor to SI)
+    adapter: object = None  # episode.AdapterSpec of the inner loop, or None
 
     def fmu_path(self) -> pathlib.Path:
         if self.fmu == BUNDLED_BAT:
@@ -65,7 +66,7 @@ class Scenario:
         return EpisodeConfig(mode=self.mode, controller=dict(self.controller), perturbation=dict(self.perturbation),
                              objective=self.objective, weights=self.weights, plant=dict(self.plant),
                              duration=self.duration, dt=self.dt, window=self.window,
-                             trace_every=self.trace_every)
+                             trace_every=self.trace_every, adapter=self.adapter)
 
     def typed(self) -> dict:
         """The parameter values as a user types them (degrees for angles)."""
@@ -117,6 +118,10 @@ class _Builder:
         self.plant_typed = {}
         self.controller = defaults_si(CONTROLLER_PARAMETERS)
         self.perturbation = defaults_si(PERTURBATION_PARAMETERS)
+        self.inner_strategy = None
+        self.inner_eval = 60.0
+        self.inner_parameters = {}
+        self.inner_settings = {}
 
     def set_controller(self, where, name, value):
         spec = CONTROLLER_PARAMETERS.get(name)
@@ -162,7 +167,8 @@ class _Builder:
             self.window[1] = value
 
     def read_table(self, data):
-        allowed = {"name", "description", "plant", "flight", "controller", "perturbation", "objective", "episode"}
+        allowed = {"name", "description", "plant", "flight", "controller", "perturbation", "objective", "episode",
+                   "inner"}
         for key in data:
             if key not in allowed:
                 raise _unknown(self.source, key, key, allowed)
@@ -203,6 +209,9 @@ class _Builder:
                 self.set_weight(where, name, value)
             else:
                 self.set_timing(where, name, value)
+        inner = self._section(data, "inner", {"strategy", "eval_seconds", "parameters", "settings"})
+        if inner:
+            self.read_inner(inner)
         episode = self._section(data, "episode", {"duration", "trace_every"})
         if "duration" in episode:
             self.set_timing("episode.duration", "duration", episode["duration"])
@@ -211,6 +220,41 @@ class _Builder:
             if isinstance(every, bool) or not isinstance(every, int) or every < 0:
                 raise ScenarioError(self.source, "episode.trace_every", "expected a whole number >= 0")
             self.trace_every = every
+
+    def read_inner(self, inner):
+        from .flight import FlightController
+        from .inner import STRATEGIES
+
+        strategy = inner.get("strategy")
+        if strategy not in STRATEGIES:
+            raise ScenarioError(self.source, "inner.strategy", f"{strategy!r} is not one of {', '.join(STRATEGIES)}")
+        self.inner_strategy = strategy
+        if "eval_seconds" in inner:
+            self.inner_eval = _number(self.source, "inner.eval_seconds", inner["eval_seconds"])
+            if not self.inner_eval > 0:
+                raise ScenarioError(self.source, "inner.eval_seconds", "must be positive")
+        params = self._section(inner, "parameters", None, "inner.parameters")
+        if not params:
+            raise ScenarioError(self.source, "inner.parameters", "name at least one controller parameter to adapt")
+        for name, triple in params.items():
+            where = f"inner.parameters.{name}"
+            spec = CONTROLLER_PARAMETERS.get(name)
+            if spec is None:
+                raise _unknown(self.source, where, name, CONTROLLER_PARAMETERS)
+            if name not in FlightController.ADAPTABLE:
+                raise ScenarioError(self.source, where, f"cannot change during a run; adaptable: "
+                                    f"{', '.join(FlightController.ADAPTABLE)}")
+            if not isinstance(triple, list) or len(triple) != 3:
+                raise ScenarioError(self.source, where, "expected [lower, upper, initial]")
+            lo, hi, x0 = (_number(self.source, where, v) for v in triple)
+            if not lo < hi:
+                raise ScenarioError(self.source, where, f"lower bound {lo:g} must be below the upper bound {hi:g}")
+            if not lo <= x0 <= hi:
+                raise ScenarioError(self.source, where, f"initial value {x0:g} lies outside [{lo:g}, {hi:g}]")
+            for value in (lo, hi):
+                _check_spec(self.source, where, spec, value)
+            self.inner_parameters[name] = (spec.to_si(lo), spec.to_si(hi), spec.to_si(x0))
+        self.inner_settings = dict(self._section(inner, "settings", None, "inner.settings"))
 
     def set_mode(self, where, mode):
         if mode not in FLIGHT_MODES:
@@ -239,6 +283,20 @@ class _Builder:
         scenario = Scenario(self.source, self.name, self.fmu, self.mode, self.dt, self.duration, (start, end), objective,
                             (self.weights["k1"], self.weights["k2"], self.weights["k3"]), self.trace_every,
                             controller=self.controller, perturbation=self.perturbation)
+        if self.inner_strategy:
+            from .episode import AdapterSpec
+
+            names = tuple(self.inner_parameters)
+            lo, hi, x0 = (tuple(v[i] for v in self.inner_parameters.values()) for i in range(3))
+            scenario.adapter = AdapterSpec(self.inner_strategy, names, lo, hi, x0, self.inner_settings, self.inner_eval)
+            if scenario.adapter.eval_seconds >= self.duration:
+                raise ScenarioError(self.source, "inner.eval_seconds",
+                                    f"{self.inner_eval:g} s leaves no time to adapt in a {self.duration:g} s episode")
+            sense = "min" if objective == "quality_of_flight" else "max"
+            try:
+                scenario.adapter.build(sense, self.dt)  # checks the settings now, before anything runs
+            except (TypeError, ValueError) as exc:
+                raise ScenarioError(self.source, "inner.settings", str(exc)) from None
         try:
             variables = read_variables(scenario.fmu_path())
         except CodesignError as exc:

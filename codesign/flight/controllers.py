@@ -131,6 +131,8 @@ class FlightController:
 
     MEASURED = ("z", "theta", "phi", "Theta", "v", "beta")
     COMMANDS = ("u_center", "u_stbd", "u_port", "rudder")
+    #: parameters an inner loop may change while the controller runs
+    ADAPTABLE = ("theta_sp", "phi_sp", "z_sp", "a_sq", "T_sq", "Theta_lim", "beta_bar_sp", "v_cw_sp")
 
     def __init__(self, mode: str, params: dict, dt: float):
         if mode not in ("stationary", "squarewave", "crosswind"):
@@ -141,6 +143,21 @@ class FlightController:
         self.crosswind = CrosswindController(params) if mode == "crosswind" else None
         self.phi_sp = params["phi_sp"]
         self.rudder = 0.0
+
+    def set(self, name: str, value: float):
+        """Changes an ADAPTABLE parameter (SI) during a run, without a jump in
+        the controller's state (the square wave keeps its phase, eq 20)."""
+        if name not in self.ADAPTABLE:
+            raise ValueError(f"{name} cannot change during a run; adaptable: {', '.join(self.ADAPTABLE)}")
+        self.params[name] = value
+        if self.square_wave is not None and name in ("a_sq", "T_sq"):
+            setattr(self.square_wave, name, value)
+        if self.crosswind is not None and name in ("Theta_lim", "beta_bar_sp", "v_cw_sp"):
+            cw = self.crosswind
+            cw.Theta_lim, cw.v_cw_sp = self.params["Theta_lim"], self.params["v_cw_sp"]
+            cw.beta_sp = sideslip_setpoint(self.params["beta_bar_sp"], self.params["Theta_lim"])
+        if name == "phi_sp" and self.square_wave is None and self.crosswind is None:
+            self.phi_sp = value
 
     def reset(self):
         self.attitude.reset()

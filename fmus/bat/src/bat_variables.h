@@ -2,6 +2,8 @@
 #ifndef BAT_VARIABLES_H
 #define BAT_VARIABLES_H
 
+#include <math.h> /* HUGE_VAL */
+
 #define BAT_GUID "{5b1f0c2e-8a7d-4c1e-9f3b-b4a7c0de51a1}"
 #define BAT_N_VARIABLES 99
 

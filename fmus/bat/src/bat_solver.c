@@ -1,0 +1,428 @@
+/* The BAT FMU's engine, shared by the FMI 2.0 and FMI 3.0 co-simulation
+   wrappers (see bat_solver.h).  SUNDIALS CVODE integrates the model inside
+   the communication step: Adams with fixed-point iteration (the model is not
+   stiff at its nominal winch lag, and a restart after every changed input
+   then needs no Jacobian). */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "bat_solver.h"
+
+void bat_log(BatSolver *b, BatStatus status, const char *category, const char *fmt, ...)
+{
+    if (!b->log)
+        return;
+    /* errors and discards are always reported; the rest only with debug logging */
+    if (!b->logging && status != BAT_ERROR && status != BAT_DISCARD && status != BAT_FATAL)
+        return;
+    char buffer[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buffer, sizeof buffer, fmt, ap);
+    va_end(ap);
+    b->log(b->log_env, status, category, buffer);
+}
+
+BatStatus bat_fail(BatSolver *b, const char *fmt, const char *detail)
+{
+    char buffer[1024];
+    snprintf(buffer, sizeof buffer, fmt, detail);
+    bat_log(b, BAT_ERROR, "logStatusError", "%s", buffer);
+    return BAT_ERROR;
+}
+
+void bat_set_start_values(BatSolver *b)
+{
+    double *values = (double *)&b->s.v;
+    for (int i = 0; i < BAT_N_VARIABLES; i++)
+        values[i] = BAT_VARIABLE_INFO[i].start;
+    b->s.time = 0.0;
+    b->s.phase = PHASE_INSTANTIATED;
+    b->s.terminated = 0;
+    b->s.last_successful_time = 0.0;
+    b->s.h_last = 0.0;
+    b->outputs_stale = 1;
+    b->needs_reinit = 1;
+}
+
+/* ---- CVODE callbacks --------------------------------------------------- */
+
+static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
+{
+    (void)t;
+    BatSolver *b = (BatSolver *)user;
+    bat_rhs(&b->s.v, &b->d, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot), NULL);
+    const double *f = N_VGetArrayPointer(ydot);
+    for (int i = 0; i < BAT_NX; i++)
+        if (!isfinite(f[i]))
+            return 1; /* recoverable: CVODE retries with a smaller step */
+    return 0;
+}
+
+/* Smallest zenith the coordinates of eq 9 represent: at Phi = 0 azimuth and
+   twist turn about the same axis and the mass matrix is singular. */
+#define MIN_ZENITH 0.01
+/* Beyond a quarter turn of twist the three tethers would cross each other. */
+#define MAX_TWIST 1.5707963267948966
+#define N_ROOTS 4
+
+/* Root functions: tether tension, altitude of the centre of mass, zenith, twist. */
+static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
+{
+    (void)t;
+    BatSolver *b = (BatSolver *)user;
+    double xdot[BAT_NX];
+    BatEval ev;
+    bat_rhs(&b->s.v, &b->d, N_VGetArrayPointer(y), xdot, &ev);
+    const double *r = b->d.r_cm;
+    g[0] = ev.tension;
+    g[1] = ev.pB[2] + ev.R[6] * r[0] + ev.R[7] * r[1] + ev.R[8] * r[2];
+    g[2] = N_VGetArrayPointer(y)[1] - MIN_ZENITH;
+    g[3] = MAX_TWIST - fabs(N_VGetArrayPointer(y)[0] + N_VGetArrayPointer(y)[2]);
+    return 0;
+}
+
+static void cvode_error_handler(int code, const char *module, const char *function, char *msg, void *user)
+{
+    BatSolver *b = (BatSolver *)user;
+    bat_log(b, BAT_WARNING, "logSolver", "%s/%s (%d): %s", module, function, code, msg);
+}
+
+static const char *failure_reason(const double g[N_ROOTS], char *buffer, size_t n, const BatVariables *v)
+{
+    if (g[0] <= 0.0)
+        snprintf(buffer, n, "the tether went slack (tension %.3g N); the model is outside its validity", g[0]);
+    else if (g[1] <= 0.0)
+        snprintf(buffer, n, "the body reached the ground (z = %.3g m)", g[1]);
+    else if (g[2] <= 0.0)
+        snprintf(buffer, n, "the zenith Phi = %.3g rad reached %g rad: the tether angles of eq 9 are singular at the vertical",
+                 v->Phi, MIN_ZENITH);
+    else
+        snprintf(buffer, n, "the twist Theta + Psi = %.3g rad passed a quarter turn: the three tethers would cross (yaw divergence)",
+                 v->twist);
+    return buffer;
+}
+
+int bat_solver_create(BatSolver *b)
+{
+    if (SUNContext_Create(NULL, &b->ctx) != 0)
+        return 1;
+    b->y = N_VNew_Serial(BAT_NX, b->ctx);
+    b->cvode = CVodeCreate(CV_ADAMS, b->ctx);
+    if (!b->y || !b->cvode)
+        return 1;
+    memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
+    if (CVodeInit(b->cvode, cvode_rhs, b->s.time, b->y) != CV_SUCCESS)
+        return 1;
+    b->NLS = SUNNonlinSol_FixedPoint(b->y, 0, b->ctx);
+    if (!b->NLS || CVodeSetNonlinearSolver(b->cvode, b->NLS) != CV_SUCCESS)
+        return 1;
+    CVodeSetUserData(b->cvode, b);
+    CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
+    CVodeRootInit(b->cvode, N_ROOTS, cvode_roots);
+    return 0;
+}
+
+void bat_solver_free(BatSolver *b)
+{
+    if (b->cvode) CVodeFree(&b->cvode);
+    if (b->NLS) SUNNonlinSolFree(b->NLS);
+    if (b->y) N_VDestroy(b->y);
+    if (b->ctx) SUNContext_Free(&b->ctx);
+    b->cvode = NULL; b->NLS = NULL; b->y = NULL; b->ctx = NULL;
+}
+
+static int solver_reinit(BatSolver *b)
+{
+    memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
+    if (CVodeReInit(b->cvode, b->s.time, b->y) != CV_SUCCESS)
+        return 1;
+    /* start from the last step size instead of CVODE's estimate: the restart
+       after a changed input then costs no extra right-hand-side evaluations */
+    CVodeSetInitStep(b->cvode, b->s.h_last);
+    CVodeSStolerances(b->cvode, b->s.v.rtol, b->s.v.atol);
+    CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
+    /* the roots are failure conditions; report them only when crossed downward */
+    int direction[N_ROOTS] = {-1, -1, -1, -1};
+    CVodeSetRootDirection(b->cvode, direction);
+    b->needs_reinit = 0;
+    return 0;
+}
+
+static void refresh_outputs(BatSolver *b)
+{
+    if (b->outputs_stale) {
+        bat_outputs(&b->s.v, &b->d, b->s.x);
+        b->outputs_stale = 0;
+    }
+}
+
+/* Parameters -> derived constants and initial state; 0 on success. */
+static int prepare_initial_state(BatSolver *b)
+{
+    char msg[512];
+    if (bat_check_parameters(&b->s.v, msg, sizeof msg)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "invalid parameter: %s", msg);
+        return 1;
+    }
+    bat_derive(&b->s.v, &b->d);
+    bat_initial_state(&b->s.v, b->s.x, msg, sizeof msg);
+    b->outputs_stale = 1;
+    refresh_outputs(b);
+    return 0;
+}
+
+/* ---- phases ------------------------------------------------------------ */
+
+BatStatus bat_setup_experiment(BatSolver *b, const char *function, int tolerance_defined, double tolerance,
+                               double start_time)
+{
+    if (b->s.phase != PHASE_INSTANTIATED)
+        return bat_fail(b, "%s is allowed only after instantiation or reset", function);
+    if (tolerance_defined)
+        b->s.v.rtol = tolerance;
+    b->s.time = start_time;
+    return BAT_OK;
+}
+
+BatStatus bat_enter_initialization(BatSolver *b, const char *function)
+{
+    if (b->s.phase != PHASE_INSTANTIATED)
+        return bat_fail(b, "%s called twice", function);
+    b->s.phase = PHASE_INIT;
+    return BAT_OK;
+}
+
+BatStatus bat_exit_initialization(BatSolver *b, const char *function)
+{
+    if (b->s.phase != PHASE_INIT)
+        return bat_fail(b, "%s called outside initialization mode", function);
+    if (prepare_initial_state(b)) {
+        b->s.phase = PHASE_ERROR;
+        return BAT_ERROR;
+    }
+    if (!(b->s.v.tension > 0.0)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "initial state has a slack tether (tension %g N): check Phi0, dPhi0 and the flow", b->s.v.tension);
+        b->s.phase = PHASE_ERROR;
+        return BAT_ERROR;
+    }
+    if (!(b->s.v.Phi > MIN_ZENITH)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "Phi0 = %g rad: the zenith must exceed %g rad (the tether angles of eq 9 are singular at the vertical)", b->s.v.Phi, MIN_ZENITH);
+        b->s.phase = PHASE_ERROR;
+        return BAT_ERROR;
+    }
+    if (!(fabs(b->s.v.twist) < MAX_TWIST)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "Theta0 + Psi0 = %g rad: the twist must stay within a quarter turn", b->s.v.twist);
+        b->s.phase = PHASE_ERROR;
+        return BAT_ERROR;
+    }
+    if (!(b->s.v.z > 0.0)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "initial state has the body below the ground (z = %g m)", b->s.v.z);
+        b->s.phase = PHASE_ERROR;
+        return BAT_ERROR;
+    }
+    b->s.last_successful_time = b->s.time;
+    b->needs_reinit = 1;
+    b->s.phase = PHASE_STEP;
+    return BAT_OK;
+}
+
+void bat_terminate(BatSolver *b)
+{
+    b->s.phase = PHASE_TERMINATED;
+}
+
+/* ---- variable access ---------------------------------------------------- */
+
+int bat_vr_index(unsigned vr) { return (vr >= 1 && vr <= BAT_N_VARIABLES) ? (int)vr - 1 : -1; }
+
+BatStatus bat_get_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, double value[])
+{
+    if (b->s.phase == PHASE_INIT && b->outputs_stale && prepare_initial_state(b))
+        return BAT_ERROR;
+    if (b->s.phase == PHASE_STEP || b->s.phase == PHASE_TERMINATED)
+        refresh_outputs(b);
+    const double *values = (const double *)&b->s.v;
+    for (size_t i = 0; i < nvr; i++) {
+        const int k = bat_vr_index(vr[i]);
+        if (k < 0)
+            return bat_fail(b, "%s: unknown value reference", function);
+        value[i] = values[k];
+    }
+    return BAT_OK;
+}
+
+BatStatus bat_set_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, const double value[])
+{
+    double *values = (double *)&b->s.v;
+    for (size_t i = 0; i < nvr; i++) {
+        const int k = bat_vr_index(vr[i]);
+        if (k < 0)
+            return bat_fail(b, "%s: unknown value reference", function);
+        const BatVariableInfo *info = &BAT_VARIABLE_INFO[k];
+        if (info->causality == BAT_OUTPUT) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: %s is an output and cannot be set", function, info->name);
+            return BAT_ERROR;
+        }
+        if (info->causality == BAT_PARAMETER && b->s.phase != PHASE_INSTANTIATED && b->s.phase != PHASE_INIT) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: %s is a fixed parameter; set it before %sExitInitializationMode",
+                    function, info->name, b->api);
+            return BAT_ERROR;
+        }
+        if (!isfinite(value[i])) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: %s = %g is not finite", function, info->name, value[i]);
+            return BAT_ERROR;
+        }
+        if (values[k] != value[i]) {
+            /* an unchanged value is no discontinuity: keep CVODE's history */
+            values[k] = value[i];
+            b->outputs_stale = 1;
+            b->needs_reinit = 1;
+        }
+    }
+    return BAT_OK;
+}
+
+/* ---- FMU state ------------------------------------------------------------ */
+
+void bat_get_state(BatSolver *b, BatSnapshot *snapshot)
+{
+    *snapshot = b->s;
+    /* integrate onward from a fresh CVODE start, exactly as after a restore */
+    b->needs_reinit = 1;
+}
+
+BatStatus bat_set_state(BatSolver *b, const char *function, const BatSnapshot *snapshot)
+{
+    b->s = *snapshot;
+    if (b->s.phase == PHASE_STEP || b->s.phase == PHASE_TERMINATED) {
+        char msg[512];
+        if (bat_check_parameters(&b->s.v, msg, sizeof msg)) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: the state holds invalid parameters: %s", function, msg);
+            return BAT_ERROR;
+        }
+        bat_derive(&b->s.v, &b->d);
+    }
+    b->outputs_stale = 1;
+    b->needs_reinit = 1;
+    return BAT_OK;
+}
+
+BatStatus bat_serialize(BatSolver *b, const char *function, const BatSnapshot *snapshot, unsigned char bytes[],
+                        size_t size)
+{
+    const unsigned magic = BAT_SNAPSHOT_MAGIC;
+    if (size < BAT_SERIALIZED_SIZE)
+        return bat_fail(b, "%s: buffer too small", function);
+    memcpy(bytes, &magic, sizeof magic);
+    memcpy(bytes + sizeof magic, snapshot, sizeof(BatSnapshot));
+    return BAT_OK;
+}
+
+BatStatus bat_deserialize(BatSolver *b, const char *function, const unsigned char bytes[], size_t size,
+                          BatSnapshot *snapshot)
+{
+    unsigned magic;
+    if (size != BAT_SERIALIZED_SIZE) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%s: the byte count does not match this BAT binary", function);
+        return BAT_ERROR;
+    }
+    memcpy(&magic, bytes, sizeof magic);
+    if (magic != BAT_SNAPSHOT_MAGIC) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%s: not a serialized BAT state", function);
+        return BAT_ERROR;
+    }
+    memcpy(snapshot, bytes + sizeof magic, sizeof(BatSnapshot));
+    return BAT_OK;
+}
+
+/* ---- communication step ---------------------------------------------------- */
+
+static BatStatus discard(BatSolver *b, const char *reason, double t)
+{
+    b->s.last_successful_time = t;
+    b->s.terminated = 1;
+    b->outputs_stale = 1;
+    bat_log(b, BAT_DISCARD, "logStatusDiscard", "doStep discarded at t = %.6g s: %s", t, reason);
+    return BAT_DISCARD;
+}
+
+BatStatus bat_do_step(BatSolver *b, double t, double h)
+{
+    const char *api = b->api;
+    char reason[256];
+    if (b->s.phase != PHASE_STEP) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep is allowed only after %sExitInitializationMode", api, api);
+        return BAT_ERROR;
+    }
+    if (b->s.terminated) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep after a discarded step: reset or restore a state first", api);
+        return BAT_ERROR;
+    }
+    if (!(h > 0.0)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep: the communication step size must be positive", api);
+        return BAT_ERROR;
+    }
+    if (fabs(t - b->s.time) > 1e-9 * (1.0 + fabs(t))) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep at t = %.9g s but the FMU is at t = %.9g s", api, t, b->s.time);
+        return BAT_ERROR;
+    }
+    if (b->needs_reinit) {
+        if (solver_reinit(b))
+            return bat_fail(b, "CVodeReInit failed%s", "");
+        /* CVODE detects sign changes only; new inputs can start the step invalid */
+        double g[N_ROOTS];
+        cvode_roots(t, b->y, g, b);
+        if (g[0] <= 0.0 || g[1] <= 0.0 || g[2] <= 0.0 || g[3] <= 0.0) {
+            refresh_outputs(b);
+            return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t);
+        }
+    }
+    long steps0 = 0, rhs0 = 0, steps1 = 0, rhs1 = 0;
+    CVodeGetNumSteps(b->cvode, &steps0);
+    CVodeGetNumRhsEvals(b->cvode, &rhs0);
+    const double t_end = t + h;
+    realtype t_reached = t;
+    CVodeSetStopTime(b->cvode, t_end);
+    const int flag = CVode(b->cvode, t_end, b->y, &t_reached, CV_NORMAL);
+    CVodeGetNumSteps(b->cvode, &steps1);
+    CVodeGetNumRhsEvals(b->cvode, &rhs1);
+    b->s.v.cvode_steps = (double)(steps1 - steps0);
+    if (steps1 > 0) {
+        realtype h_last;
+        CVodeGetLastStep(b->cvode, &h_last);
+        b->s.h_last = h_last;
+    }
+    b->s.v.cvode_rhs_evals = (double)(rhs1 - rhs0);
+    bat_log(b, BAT_OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations", t_end, steps1 - steps0, rhs1 - rhs0);
+
+    const double *y = N_VGetArrayPointer(b->y);
+    for (int i = 0; i < BAT_NX; i++)
+        if (!isfinite(y[i])) {
+            b->needs_reinit = 1;
+            return discard(b, "the state is no longer finite (the simulation diverged)", b->s.time);
+        }
+    memcpy(b->s.x, y, sizeof b->s.x);
+    b->s.time = t_reached;
+    b->outputs_stale = 1;
+    if (flag == CV_ROOT_RETURN) {
+        int found[N_ROOTS] = {0, 0, 0, 0};
+        CVodeGetRootInfo(b->cvode, found);
+        b->needs_reinit = 1;
+        refresh_outputs(b);
+        double g[N_ROOTS];
+        for (int i = 0; i < N_ROOTS; i++)
+            g[i] = found[i] ? 0.0 : 1.0;
+        return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t_reached);
+    }
+    if (flag < 0) {
+        b->needs_reinit = 1;
+        snprintf(reason, sizeof reason, "CVODE failed with %s", CVodeGetReturnFlagName(flag));
+        return discard(b, reason, t_reached);
+    }
+    b->s.time = t_end;
+    b->s.last_successful_time = t_end;
+    return BAT_OK;
+}

@@ -1,0 +1,106 @@
+/* The BAT FMU's engine, shared by the FMI 2.0 (fmi2_bat.c) and FMI 3.0
+   (fmi3_bat.c) co-simulation wrappers: instance phases, variable access,
+   parameter checks at the end of initialization, SUNDIALS CVODE inside the
+   communication step (Adams with fixed-point iteration, root functions for
+   the failure conditions) and FMU state snapshots.
+
+   The wrappers own memory allocation and translate the BatStatus values,
+   which equal the fmi2Status and fmi3Status codes, to their API.  Messages
+   name the calling FMI function through the `api` prefix ("fmi2", "fmi3")
+   and the function names the wrappers pass in. */
+#ifndef BAT_SOLVER_H
+#define BAT_SOLVER_H
+
+#include <stddef.h>
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include "bat_model.h"
+
+/* Same numbers as fmi2Status and fmi3Status. */
+typedef enum { BAT_OK = 0, BAT_WARNING = 1, BAT_DISCARD = 2, BAT_ERROR = 3, BAT_FATAL = 4 } BatStatus;
+
+typedef enum { PHASE_INSTANTIATED, PHASE_INIT, PHASE_STEP, PHASE_TERMINATED, PHASE_ERROR } BatPhase;
+
+/* Everything an FMU state snapshot holds. */
+typedef struct {
+    BatVariables v;
+    double x[BAT_NX];
+    double time;
+    int phase;
+    int terminated;
+    double last_successful_time;
+    double h_last; /* CVODE's last internal step size (0: let CVODE choose) */
+} BatSnapshot;
+
+/* Receives one formatted log message. */
+typedef void BatLogFunction(void *env, BatStatus status, const char *category, const char *message);
+
+typedef struct {
+    BatSnapshot s;
+    BatDerived d;
+    const char *api;      /* "fmi2" or "fmi3": prefix of the function names in messages */
+    BatLogFunction *log;  /* may be NULL */
+    void *log_env;
+    int logging;          /* debug logging on: also OK and warning messages */
+    int outputs_stale;
+    int needs_reinit;
+    SUNContext ctx;
+    void *cvode;
+    N_Vector y;
+    SUNNonlinearSolver NLS;
+} BatSolver;
+
+/* Serialized snapshot: a magic number, then the BatSnapshot. */
+#define BAT_SNAPSHOT_MAGIC 0x42415431u /* "BAT1" */
+#define BAT_SERIALIZED_SIZE (sizeof(unsigned) + sizeof(BatSnapshot))
+
+/* Errors and discards are always passed on; the rest only with debug logging. */
+void bat_log(BatSolver *b, BatStatus status, const char *category, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+
+/* Logs fmt (with one %s for detail) as an error and returns BAT_ERROR. */
+BatStatus bat_fail(BatSolver *b, const char *fmt, const char *detail);
+
+/* Start values, time 0, phase instantiated (also what reset does). */
+void bat_set_start_values(BatSolver *b);
+
+/* CVODE for this instance; 0 on success.  bat_solver_free is safe on a
+   partly created solver. */
+int bat_solver_create(BatSolver *b);
+void bat_solver_free(BatSolver *b);
+
+/* Phase changes; `function` names the FMI call in messages. */
+BatStatus bat_setup_experiment(BatSolver *b, const char *function, int tolerance_defined, double tolerance,
+                               double start_time);
+BatStatus bat_enter_initialization(BatSolver *b, const char *function);
+BatStatus bat_exit_initialization(BatSolver *b, const char *function);
+void bat_terminate(BatSolver *b);
+
+/* Index into BatVariables of a value reference, -1 if unknown. */
+int bat_vr_index(unsigned vr);
+
+BatStatus bat_get_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, double value[]);
+BatStatus bat_set_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, const double value[]);
+
+/* One communication step from t to t + h.  BAT_DISCARD on a failure
+   condition, with s.last_successful_time where the step stopped and
+   s.terminated set. */
+BatStatus bat_do_step(BatSolver *b, double t, double h);
+
+/* FMU state. */
+void bat_get_state(BatSolver *b, BatSnapshot *snapshot);
+BatStatus bat_set_state(BatSolver *b, const char *function, const BatSnapshot *snapshot);
+BatStatus bat_serialize(BatSolver *b, const char *function, const BatSnapshot *snapshot, unsigned char bytes[],
+                        size_t size);
+/* Checks a serialized state and copies it into *snapshot. */
+BatStatus bat_deserialize(BatSolver *b, const char *function, const unsigned char bytes[], size_t size,
+                          BatSnapshot *snapshot);
+
+#endif
