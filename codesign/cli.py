@@ -1,6 +1,6 @@
 """codesign: nested plant/controller co-design over FMUs.
 
-Commands: build-fmu, episode, sweep.
+Commands: build-fmu, episode, adapt, sweep.
 """
 from __future__ import annotations
 
@@ -58,10 +58,106 @@ def cmd_episode(args):
     label = "J (eq 22)" if scenario.objective == "quality_of_flight" else "mean power factor (eq 24)"
     print(f"{scenario.name}: {scenario.mode} flight, {result.simulated_seconds:g} s simulated in "
           f"{result.wall_seconds:.2f} s wall")
-    print(f"  {label} over [{scenario.window[0]:g}, {scenario.window[1]:g}] s: {result.J:.6g}; "
+    if scenario.adapter is not None:
+        print("  " + _adapted_line(scenario, result))
+        start = result.simulated_seconds - scenario.adapter.eval_seconds
+        window = (start, result.simulated_seconds)
+    else:
+        window = scenario.window
+    print(f"  {label} over [{window[0]:g}, {window[1]:g}] s: {result.J:.6g}; "
           f"mean power factor {result.power_factor_mean:.4f}")
     print(f"  wrote {out / 'trace.csv'} and {out / 'summary.json'}")
     return 0
+
+
+def _typed_controller(values):
+    from .flight.parameters import CONTROLLER_PARAMETERS
+
+    return {n: CONTROLLER_PARAMETERS[n].from_si(v) for n, v in values.items()}
+
+
+def _adapted_line(scenario, result):
+    from .flight.parameters import CONTROLLER_PARAMETERS
+
+    typed = ", ".join(f"{n} = {v:.4g} {CONTROLLER_PARAMETERS[n].unit}"
+                      for n, v in _typed_controller(result.controller).items())
+    conv = (f"converged at t = {result.convergence_time:.1f} s" if result.convergence_time is not None
+            else "not converged (frozen at the latest start of the evaluation window)")
+    reduced = "" if result.reduced_fraction is None else f", reduced space {100 * result.reduced_fraction:.1f} %"
+    return f"{scenario.adapter.kind}: {conv}, optimum {typed}{reduced}"
+
+
+def cmd_adapt(args):
+    """Adaptive episodes from several initial conditions (Table 7)."""
+    from dataclasses import replace
+
+    from .executors import LocalExecutor, SerialExecutor
+    from .flight.parameters import CONTROLLER_PARAMETERS
+    from .scenario import ScenarioError
+
+    if args.duration is not None:
+        args.set = [*(args.set or ()), f"duration={args.duration}"]
+    scenario = _scenario(args)
+    spec = scenario.adapter
+    if spec is None:
+        raise ScenarioError(scenario.source, "inner", "the scenario has no [inner] section to adapt with")
+    starts = []
+    for text in args.start or [""]:
+        initial = dict(zip(spec.names, spec.initial))
+        for item in filter(None, text.split(",")):
+            name, sep, value = item.partition("=")
+            if not sep or name not in initial:
+                raise ScenarioError("--start", item, f"expected NAME=VALUE with NAME one of {', '.join(spec.names)}")
+            initial[name] = CONTROLLER_PARAMETERS[name].to_si(float(value))
+        for i, name in enumerate(spec.names):
+            if not spec.lower[i] <= initial[name] <= spec.upper[i]:
+                raise ScenarioError("--start", name, "initial value outside the adapted bounds")
+        starts.append(initial)
+    items = []
+    for initial in starts:
+        config = scenario.episode_config()
+        config.adapter = replace(spec, initial=tuple(initial[n] for n in spec.names))
+        config.trace_every = 0
+        items.append((str(scenario.fmu_path()), config))
+    executor = SerialExecutor() if args.workers == 1 or len(items) == 1 else LocalExecutor(args.workers)
+    results = [None] * len(items)
+    try:
+        for i, result in executor.map(_adapt_task, items):
+            results[i] = result
+    finally:
+        executor.close()
+    names = list(spec.names)
+    units = [CONTROLLER_PARAMETERS[n].unit for n in names]
+    head = ([f"{n}_0 ({u})" for n, u in zip(names, units)] + [f"{n}* ({u})" for n, u in zip(names, units)]
+            + ["conv. time (s)", "J", "var of optimum (eq 90)", "reduced space (%)"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for initial, r in zip(starts, results):
+        t0 = [f"{CONTROLLER_PARAMETERS[n].from_si(initial[n]):.4g}" for n in names]
+        if not r.ok:
+            lines.append("| " + " | ".join(t0 + ["failed: " + r.reason] + [""] * (len(head) - len(t0) - 1)) + " |")
+            continue
+        best = [f"{v:.4g}" for v in _typed_controller(r.controller).values()]
+        conv = "not converged" if r.convergence_time is None else f"{r.convergence_time:.1f}"
+        red = "" if r.reduced_fraction is None else f"{100 * r.reduced_fraction:.1f}"
+        lines.append("| " + " | ".join(t0 + best + [conv, f"{r.J:.5g}", f"{r.optimum_variance:.3g}", red]) + " |")
+    text = (f"{scenario.name}: {spec.kind} adaptation of {', '.join(names)} ({scenario.mode}, {scenario.objective}), "
+            f"evaluation window {spec.eval_seconds:g} s after convergence\n\n" + "\n".join(lines))
+    print(text)
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "adapt.md").write_text(text + "\n")
+        (out / "adapt.json").write_text(json.dumps(
+            [{"initial": _typed_controller(s), "result": r.summary(), "optimum": _typed_controller(r.controller)}
+             for s, r in zip(starts, results)], indent=2) + "\n")
+    return 0 if all(r.ok for r in results) else 1
+
+
+def _adapt_task(item):
+    from .episode import run_episode_on
+
+    fmu, config = item
+    return run_episode_on(fmu, config)
 
 
 def cmd_sweep(args):
@@ -135,6 +231,14 @@ def build_parser():
     scenario_options(p)
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=cmd_episode)
+
+    p = sub.add_parser("adapt", help="adaptive episodes of a scenario's [inner] loop from several starts (Table 7)")
+    scenario_options(p)
+    p.add_argument("--start", action="append", metavar="NAME=VALUE,...",
+                   help="initial controller parameters of one run (repeat for more runs)")
+    p.add_argument("--workers", type=int, default=0, help="processes (default: all cores; 1 = serial)")
+    p.add_argument("--out", help="folder for adapt.md and adapt.json")
+    p.set_defaults(func=cmd_adapt)
 
     p = sub.add_parser("sweep", help="brute-force grid of episodes (one per point)")
     scenario_options(p)

@@ -103,6 +103,7 @@ class EpisodeResult:
     controller: dict = field(default_factory=dict)
     convergence_time: float | None = None
     optimum_variance: float | None = None
+    reduced_fraction: float | None = None
 
     @property
     def ok(self):
@@ -112,7 +113,8 @@ class EpisodeResult:
         return {"status": self.status, "J": self.J, "power_factor_mean": self.power_factor_mean,
                 "simulated_seconds": self.simulated_seconds, "wall_seconds": self.wall_seconds,
                 "reason": self.reason, "failure_time": self.failure_time,
-                "convergence_time": self.convergence_time, "optimum_variance": self.optimum_variance}
+                "convergence_time": self.convergence_time, "optimum_variance": self.optimum_variance,
+                "reduced_fraction": self.reduced_fraction}
 
 
 def plant_outputs(extra=()):
@@ -213,8 +215,10 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     pf_mean = pf_sum / max(n_window, 1)
     extra = {}
     if adapter is not None:
+        mask = adapter.reduced_mask
         extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
-                     optimum_variance=float(adapter.optimum_variance()))
+                     optimum_variance=float(adapter.optimum_variance()),
+                     reduced_fraction=None if mask is None else float(mask.mean()))
     if not (math.isfinite(J) and span > 0):
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)

@@ -1,0 +1,202 @@
+"""The inner-loop adapter interface and the pieces the three laws share.
+
+An adapter moves controller parameters during one experiment (chapter 4 of
+the dissertation): the caller asks it for the parameters to apply now
+(:meth:`Adapter.propose`), applies them, measures the instantaneous
+performance index and hands it back (:meth:`Adapter.observe`).  Nothing here
+needs an FMU: the same object runs inside :func:`codesign.episode.run_episode`
+or against a real rig.
+
+All adapters work internally in *scaled* coordinates: each parameter mapped
+linearly from [lower, upper] (SI) onto [0, 1].  Distances, length scales and
+rates in the settings are in these scaled units unless a docstring says
+otherwise.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive", "check_memory",
+           "regular_grid", "flatness", "check_sense"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_MEMORY_LIMIT = 2 * 1024 ** 3  # bytes (2 GiB)
+
+
+@runtime_checkable
+class Adapter(Protocol):
+    """One-method-per-step interface of every inner-loop adaptation law.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Controller parameter names it adapts, in the order of every array.
+    converged : bool
+        True once convergence is detected; from then on :meth:`propose`
+        returns :meth:`best` and stays there.
+    reduced_mask : ndarray of bool or None
+        Mask over the candidate grid / basis vectors of what is still in the
+        reduced design space C(k); None for extremum seeking.
+    """
+
+    names: tuple
+
+    def reset(self, p0) -> None:
+        """Start at p0 (array, SI units) and clear all learned state."""
+
+    def propose(self, t: float) -> np.ndarray:
+        """Controller parameters to apply now (SI, inside the bounds)."""
+
+    def observe(self, t: float, p_c, J_inst: float) -> None:
+        """The instantaneous index J_inst measured at time t with parameters p_c (SI)."""
+
+    converged: bool
+
+    def best(self) -> np.ndarray:
+        """The perceived optimum p_c* (SI)."""
+
+    def optimum_variance(self) -> float:
+        """Variance of the index at the perceived optimum."""
+
+    @property
+    def reduced_mask(self):
+        ...
+
+
+def check_positive(name: str, value, allow_zero: bool = False, allow_inf: bool = False) -> float:
+    """A finite positive float or a ValueError naming the setting."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    if v < 0 or (v == 0 and not allow_zero):
+        raise ValueError(f"{name}: must be {'>= 0' if allow_zero else 'positive'}, got {v:g}")
+    return v
+
+
+def check_sense(sense: str) -> str:
+    if sense not in ("min", "max"):
+        raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
+    return sense
+
+
+def check_memory(s: int, memory_limit: float, setting: str) -> None:
+    """Refuse a basis of s points whose s x s float64 covariance exceeds memory_limit bytes."""
+    need = 8.0 * s * s
+    if need > memory_limit:
+        raise ValueError(f"{setting}: {s} basis points need an s x s float64 covariance of "
+                         f"{need / 2 ** 30:.3g} GiB ({need:.4g} bytes), above memory_limit = "
+                         f"{memory_limit / 2 ** 30:.3g} GiB; use fewer points per dimension "
+                         f"(the grid grows as n^d) or raise memory_limit")
+
+
+def regular_grid(points_per_dim, d: int) -> np.ndarray:
+    """A regular grid over the unit cube [0, 1]^d, shape (prod(n_i), d), last
+    coordinate varying fastest."""
+    n = np.broadcast_to(np.asarray(points_per_dim, dtype=int), (d,))
+    axes = [np.linspace(0.0, 1.0, int(k)) if k > 1 else np.array([0.5]) for k in n]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+def check_points_per_dim(points_per_dim, d: int, memory_limit: float, setting: str = "points_per_dim") -> np.ndarray:
+    """Validate a points-per-dimension setting (int or one int per parameter)."""
+    arr = np.atleast_1d(np.asarray(points_per_dim))
+    if arr.ndim != 1 or arr.size not in (1, d):
+        raise ValueError(f"{setting}: expected an integer or {d} integers, got {points_per_dim!r}")
+    if not np.all(np.equal(np.mod(arr, 1), 0)) or np.any(arr < 2):
+        raise ValueError(f"{setting}: expected integers >= 2, got {points_per_dim!r}")
+    n = np.broadcast_to(arr.astype(int), (d,)).copy()
+    s = int(np.prod(n.astype(float)))
+    check_memory(s, memory_limit, setting)
+    return n
+
+
+def flatness(values: np.ndarray, scale: float | None = None) -> float:
+    """Percent-difference flatness of eq 84 (as a fraction):
+    |J_max - J_min| / |0.5 (J_max + J_min)|, or |J_max - J_min| / scale when
+    a scale is given (for indices whose mean is near zero)."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return math.inf
+    hi, lo = float(values.max()), float(values.min())  # eqs 85, 86
+    den = abs(scale) if scale is not None else abs(0.5 * (hi + lo))
+    return abs(hi - lo) / den if den > 0 else (0.0 if hi == lo else math.inf)
+
+
+class ParameterSpace:
+    """Names and bounds of the adapted controller parameters, with the
+    linear map onto the unit cube.
+
+    Parameters
+    ----------
+    names : sequence of str
+    lower, upper : array_like, shape (d,)
+        Bounds in SI units; lower < upper element-wise.
+    """
+
+    def __init__(self, names, lower, upper):
+        if isinstance(names, str):
+            names = (names,)
+        names = tuple(names)
+        if not names:
+            raise ValueError("names: at least one controller parameter is needed")
+        if not all(isinstance(n, str) and n for n in names):
+            raise ValueError(f"names: expected non-empty strings, got {names!r}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"names: duplicated names in {names!r}")
+        lo = np.atleast_1d(np.asarray(lower, dtype=float))
+        hi = np.atleast_1d(np.asarray(upper, dtype=float))
+        d = len(names)
+        for label, arr in (("lower", lo), ("upper", hi)):
+            if arr.shape != (d,):
+                raise ValueError(f"{label}: expected {d} values (one per name), got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{label}: bounds must be finite, got {arr.tolist()}")
+        bad = np.flatnonzero(~(lo < hi))
+        if bad.size:
+            i = int(bad[0])
+            what = "empty" if lo[i] == hi[i] else "inverted"
+            raise ValueError(f"lower/upper: {what} bounds for {names[i]!r}: lower = {lo[i]:g}, upper = {hi[i]:g}")
+        self.names = names
+        self.lower = lo
+        self.upper = hi
+        self.range = hi - lo
+
+    @property
+    def d(self) -> int:
+        return len(self.names)
+
+    def to_unit(self, p) -> np.ndarray:
+        """SI -> scaled [0, 1]^d."""
+        return (np.asarray(p, dtype=float) - self.lower) / self.range
+
+    def from_unit(self, u) -> np.ndarray:
+        """Scaled -> SI."""
+        return self.lower + np.asarray(u, dtype=float) * self.range
+
+    def check_point(self, p, label: str = "p0", clip: bool = False) -> np.ndarray:
+        """A copy of p as a finite float array of shape (d,) inside the bounds,
+        or a ValueError; with clip=True values outside the bounds are
+        clipped onto them instead (a measured p_c may sit just outside)."""
+        arr = np.atleast_1d(np.array(p, dtype=float))
+        if arr.shape != (self.d,):
+            raise ValueError(f"{label}: expected {self.d} values ({', '.join(self.names)}), got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{label}: values must be finite, got {arr.tolist()}")
+        if clip:
+            return np.clip(arr, self.lower, self.upper)
+        tol = 1e-12 * self.range
+        out = np.flatnonzero((arr < self.lower - tol) | (arr > self.upper + tol))
+        if out.size:
+            i = int(out[0])
+            raise ValueError(f"{label}: {self.names[i]} = {arr[i]:g} lies outside "
+                             f"[{self.lower[i]:g}, {self.upper[i]:g}]")
+        return np.clip(arr, self.lower, self.upper)

@@ -1,0 +1,475 @@
+"""Inner-loop adapters (codesign.inner): extremum seeking, entropy DoE, RGP / RGP-C.
+
+No FMU: every test drives an adapter or filter with a known function plus
+noise, with fixed seeds.
+"""
+import math
+
+import numpy as np
+import pytest
+import scipy.stats
+from filterpy.kalman import KalmanFilter
+
+from codesign.inner import (Adapter, EntropyDoE, ExtremumSeeking, RGPAdapter, RGPCFilter, STRATEGIES,
+                            fit_hyperparameters, make_adapter, optimum_moments_independent, optimum_moments_mc,
+                            regular_grid, se_kernel)
+
+
+def ar1_noise(rng, n, var, psi):
+    """n samples of stationary AR(1) noise with variance var and coefficient psi."""
+    out = np.empty(n)
+    e = rng.normal(0.0, math.sqrt(var))
+    innov = math.sqrt(var * (1.0 - psi ** 2))
+    for k in range(n):
+        e = psi * e + innov * rng.standard_normal()
+        out[k] = e
+    return out
+
+
+def run_closed_loop(adapter, f, p0, duration, dt, noise_var=0.0, psi=0.0, seed=0, stop_at_convergence=True):
+    """The episode loop without a plant: propose, measure f + AR(1) noise, observe."""
+    rng = np.random.default_rng(seed)
+    adapter.reset(p0)
+    n = int(round(duration / dt))
+    noise = ar1_noise(rng, n, noise_var, psi) if noise_var > 0 else np.zeros(n)
+    proposals = []
+    for k in range(n):
+        t = k * dt
+        p = adapter.propose(t)
+        proposals.append(p)
+        adapter.observe(t + dt, p, f(p) + noise[k])
+        if stop_at_convergence and adapter.converged:
+            break
+    return np.array(proposals)
+
+
+# -- RGP / RGP-C filter -------------------------------------------------------
+
+@pytest.mark.parametrize("white_noise", [True, False], ids=["RGP", "RGP-C"])
+def test_fast_update_equals_filterpy_update(white_noise):
+    """Rank-one update == filterpy's KalmanFilter.update with H = h' (1 x s),
+    R = R', on the same measurements; h', R', y' formed here independently."""
+    X = regular_grid(5, 2)  # s = 25
+    ell, sf2, sn2, tau, dt, m = np.array([0.3, 0.4]), 1.5, 0.05, 0.8, 0.05, 0.7
+    filt = RGPCFilter(X, ell, sf2, sn2, tau, dt, prior_mean=m, white_noise=white_noise)
+    filt.reset()
+    K = se_kernel(X, X, ell, sf2) + filt.jitter_used * np.eye(len(X))
+    kf = KalmanFilter(dim_x=len(X), dim_z=1)
+    kf.x = np.full((len(X), 1), m)
+    kf.P = se_kernel(X, X, ell, sf2)
+    kf.Q = np.zeros_like(kf.P)
+    rng = np.random.default_rng(3)
+    psi = math.exp(-dt / tau)
+    prev = None
+    for k in range(150):
+        t = k * dt
+        u = np.array([0.5 + 0.45 * math.sin(0.05 * k), 0.5 + 0.45 * math.cos(0.031 * k)])
+        y = float(np.sin(3 * u[0]) * u[1] + 0.3 * rng.standard_normal())
+        kx = se_kernel(X, u[None, :], ell, sf2)[:, 0]
+        J = np.linalg.solve(K, kx)                          # eq 63
+        B = max(sf2 - J @ kx, 0.0)
+        if white_noise or prev is None:
+            z, h, R = y - m + m * J.sum(), J, sn2 + B
+        else:
+            y_prev, J_prev, B_prev = prev
+            h = J - psi * J_prev                            # H' = J_k - psi J_(k-1)
+            R = sn2 * (1 - psi ** 2) + B + psi ** 2 * B_prev  # R' = sigma_w^2 + B_k + psi^2 B_(k-1)
+            z = (y - m) - psi * (y_prev - m) + m * h.sum()  # y' about the prior mean
+        prev = (y, J, B)
+        kf.update(np.array([[z]]), R=np.array([[R]]), H=h[None, :])
+        filt.update(u, y, t)
+        np.testing.assert_allclose(filt.kf.x, kf.x, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(filt.kf.P, kf.P, rtol=0, atol=1e-10)
+    assert filt.n_updates == 150
+    assert filt.psi == (0.0 if white_noise else pytest.approx(math.exp(-dt / tau), rel=1e-12))
+    # the posterior really moved away from the prior
+    assert np.abs(filt.kf.x - m).max() > 0.1 and np.trace(filt.kf.P) < 0.5 * np.trace(K)
+
+
+def test_update_scalar_equals_filterpy_on_random_covariance():
+    rng = np.random.default_rng(0)
+    s = 40
+    A = rng.standard_normal((s, s))
+    P = A @ A.T / s + np.eye(s)
+    P = 0.5 * (P + P.T)
+    x = rng.standard_normal((s, 1))
+    filt = RGPCFilter(regular_grid(s, 1), symmetrize_every=0)
+    filt.reset()
+    filt.kf.P, filt.kf.x = P.copy(), x.copy()
+    kf = KalmanFilter(dim_x=s, dim_z=1)
+    kf.P, kf.x = P.copy(), x.copy()
+    for _ in range(20):
+        h, z, R = rng.standard_normal(s), rng.standard_normal(), 0.1 + rng.random()
+        filt.update_scalar(z, h, R)
+        kf.update(np.array([[z]]), R=np.array([[R]]), H=h[None, :])
+    np.testing.assert_allclose(filt.kf.x, kf.x, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(filt.kf.P, kf.P, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(filt.kf.K, kf.K, rtol=0, atol=1e-10)
+    assert np.array_equal(filt.kf.P, filt.kf.P.T)  # the rank-one correction is exactly symmetric
+    # a P set from outside with rounding asymmetry is symmetrised every symmetrize_every updates
+    filt = RGPCFilter(regular_grid(s, 1), symmetrize_every=5)
+    filt.reset()
+    filt.kf.P = P + 1e-9 * np.triu(np.ones((s, s)), 1)
+    for _ in range(5):
+        filt.update_scalar(1.0, rng.standard_normal(s), 1.0)
+    assert np.array_equal(filt.kf.P, filt.kf.P.T)
+
+
+def _basis_rms(seed, white_noise, dt=0.05, psi=0.97, noise_var=0.1, duration=80.0):
+    """A static 1D function observed through AR(1) noise while the query point
+    sweeps slowly (0.0125 scaled units/s) across the space once."""
+    X = regular_grid(21, 1)
+    f = lambda u: 1.0 + 0.8 * np.sin(4 * u) + 0.5 * u  # noqa: E731
+    tau = -dt / math.log(psi)
+    filt = RGPCFilter(X, 0.2, 1.0, noise_var, tau, dt, prior_mean=1.0, white_noise=white_noise)
+    filt.reset()
+    n = int(duration / dt)
+    noise = ar1_noise(np.random.default_rng(seed), n, noise_var, psi)
+    for k in range(n):
+        u = k / n
+        filt.update(np.array([u]), f(u) + noise[k], k * dt)
+    return float(np.sqrt(np.mean((filt.mean - f(X[:, 0])) ** 2)))
+
+
+def test_rgpc_beats_rgp_under_colored_noise():
+    assert math.exp(-0.05 / (-0.05 / math.log(0.97))) == pytest.approx(0.97)  # psi = exp(-dt / tau)
+    assert _basis_rms(0, white_noise=False) < _basis_rms(0, white_noise=True)
+    seeds = range(1, 11)
+    rgpc = np.array([_basis_rms(s, white_noise=False) for s in seeds])
+    rgp = np.array([_basis_rms(s, white_noise=True) for s in seeds])
+    assert rgpc.mean() < 0.92 * rgp.mean()
+    assert (rgpc < rgp).sum() >= 8
+
+
+def test_filter_predict_is_eqs_64_65_and_interpolates_basis():
+    X = regular_grid(11, 1)
+    filt = RGPCFilter(X, 0.25, 2.0, 0.01, 1.0, 0.1, prior_mean=3.0)
+    filt.reset()
+    J, B = filt.interpolate(X[4])
+    assert B < 1e-6  # a basis vector is (nearly) determined by f(X)
+    mean, var = filt.predict(np.array([0.37]))
+    assert mean == pytest.approx(3.0) and var == pytest.approx(2.0, rel=1e-6)  # prior
+    for k in range(50):
+        filt.update(np.array([0.37]), 4.0, 0.1 * k)
+    mean, var = filt.predict(np.array([0.37]))
+    assert mean == pytest.approx(4.0, abs=0.05) and var < 0.05
+    # at a basis vector, eqs 64-65 give back the state's own mean and variance
+    mean4, var4 = filt.predict(X[4])
+    assert mean4 == pytest.approx(filt.mean[4], abs=1e-3) and var4 == pytest.approx(filt.variance[4], abs=1e-3)
+    assert filt.mean[4] > 3.3 and filt.mean[0] < filt.mean[4]
+
+
+# -- eqs 87-90 -----------------------------------------------------------------
+
+def test_eq90_monte_carlo_matches_independent_marginals_only_when_uncorrelated():
+    rng = np.random.default_rng(1)
+    r = 12
+    mean = rng.normal(0.0, 0.3, r)
+    var = rng.uniform(0.05, 0.3, r)
+    for sense in ("max", "min"):
+        E_mc, V_mc = optimum_moments_mc(mean, np.diag(var), sense, n_draws=200_000, rng=0)
+        E_in, V_in = optimum_moments_independent(mean, var, sense)
+        assert E_mc == pytest.approx(E_in, abs=4 * math.sqrt(V_mc / 200_000) + 1e-3)
+        assert V_mc == pytest.approx(V_in, rel=0.03)
+    # strongly correlated equal-mean values: the maximum is about one value
+    sigma2, rho = 0.2, 0.99
+    cov = sigma2 * (rho * np.ones((r, r)) + (1 - rho) * np.eye(r))
+    E_mc, V_mc = optimum_moments_mc(np.zeros(r), cov, "max", n_draws=100_000, rng=0)
+    E_in, V_in = optimum_moments_independent(np.zeros(r), np.diag(cov), "max")
+    assert V_mc == pytest.approx(sigma2, rel=0.1)
+    assert V_mc > 2.5 * V_in and E_in > 3 * E_mc
+
+
+def test_independent_marginals_of_one_normal_are_its_moments():
+    E, V = optimum_moments_independent([1.5], [0.04], "min")
+    assert E == pytest.approx(1.5, abs=1e-6) and V == pytest.approx(0.04, rel=1e-4)
+
+
+# -- RGP-C adaptation -----------------------------------------------------------
+
+def quadratic_1d(p):
+    """Known index on [-5, 15] with its minimum 2 at 7 (scaled 0.6, basis point 12 of 21)."""
+    return 2.0 + 6.0 * ((p[0] + 5.0) / 20.0 - 0.6) ** 2
+
+
+def test_reduction_keeps_the_true_optimum_over_seeds():
+    """Eqs 81-83 at k_conf = 1.96 keep the basis point of the true optimum in
+    nearly every run (allowing the binomial spread of a 5 % error rate), while
+    rejecting most of the space; the plain RGP, blind to the noise
+    correlation, is overconfident and rejects the optimum far more often."""
+    dt, psi, noise_var = 0.2, 0.97, 0.1
+    tau = -dt / math.log(psi)
+    i_opt = 12
+    settings = dict(points_per_dim=21, length_scale=0.3, signal_var=1.0, noise_var=noise_var, tau=tau,
+                    k_conf=1.96, min_time=1e9)  # no convergence: test the reduction alone
+    n_seeds = 50
+    kept, fraction = [], []
+    for seed in range(n_seeds):
+        ad = RGPAdapter(["theta"], [-5.0], [15.0], "min", dt, **settings)
+        assert ad.basis[i_opt, 0] == pytest.approx(7.0)
+        run_closed_loop(ad, quadratic_1d, [-3.0], 150.0, dt, noise_var, psi, seed)
+        kept.append(bool(ad.reduced_mask[i_opt]))
+        fraction.append(ad.reduced_mask.mean())
+    alpha = 2 * (1 - scipy.stats.norm.cdf(1.96))
+    allowed = scipy.stats.binom.ppf(0.999, n_seeds, alpha)
+    assert n_seeds - sum(kept) <= allowed
+    assert np.mean(fraction) < 0.6  # the space really was reduced
+    plain_lost = 0
+    for seed in range(10):
+        ad = RGPAdapter(["theta"], [-5.0], [15.0], "min", dt, white_noise=True, **settings)
+        run_closed_loop(ad, quadratic_1d, [-3.0], 150.0, dt, noise_var, psi, seed)
+        plain_lost += not ad.reduced_mask[i_opt]
+    assert plain_lost >= 3
+
+
+@pytest.mark.parametrize("sense", ["min", "max"])
+def test_rgp_adapter_converges_near_the_optimum(sense):
+    dt, psi = 0.1, 0.95
+    sign = 1.0 if sense == "min" else -1.0
+    f = lambda p: sign * (quadratic_1d(p) - 2.0) + 3.0  # noqa: E731  (min 3 or max 3 at 7)
+    ad = RGPAdapter(["theta"], [-5.0], [15.0], sense, dt, length_scale=0.3, noise_var=0.01,
+                    tau=-dt / math.log(psi), eps_R=0.02)
+    proposals = run_closed_loop(ad, f, [12.0], 600.0, dt, 0.01, psi, seed=4)
+    assert ad.converged and ad.t_converged < 600.0
+    assert abs(ad.best()[0] - 7.0) <= 2.0  # within two grid spacings (1 unit each)
+    assert ad.reduced_mask.sum() < 21
+    assert ad.reduced_mask[np.argmin(np.abs(ad.basis[:, 0] - ad.best()[0]))]
+    # rate limit and bounds while exploring
+    steps = np.abs(np.diff(proposals[:, 0])) / 20.0
+    assert steps.max() <= ad.max_rate * dt + 1e-12
+    assert proposals.min() >= -5.0 and proposals.max() <= 15.0
+    # after convergence: best() and stays there
+    assert np.array_equal(ad.propose(1e4), ad.best())
+    E, V = ad.optimum_moments("mc")
+    assert 0 < V < 0.05 and abs(E - 3.0) < 0.3
+    assert V == ad.optimum_variance()  # cached, seeded
+
+
+def test_rgp_adapter_explores_in_2d_and_reset_clears_state():
+    dt = 0.1
+    f = lambda p: (p[0] - 0.3) ** 2 + (p[1] - 0.7) ** 2  # noqa: E731
+    ad = RGPAdapter(["a", "b"], [0.0, 0.0], [1.0, 1.0], "min", dt, points_per_dim=9, length_scale=0.3,
+                    noise_var=0.001, tau=0.5, prior_mean=0.5, max_rate=0.1, min_time=1e9)
+    proposals = run_closed_loop(ad, f, [0.9, 0.1], 120.0, dt, 0.001, 0.8, seed=0)
+    assert ad.s == 81
+    # eq 80 with prediction variance spreads the visits over the square
+    assert np.ptp(proposals[:, 0]) > 0.7 and np.ptp(proposals[:, 1]) > 0.7
+    assert ad.reduced_mask.mean() < 0.7
+    assert np.linalg.norm(ad.best() - [0.3, 0.7]) < 0.2
+    ad.reset([0.5, 0.5])
+    assert ad.reduced_mask.all() and not ad.converged and ad.filter.n_updates == 0
+    np.testing.assert_array_equal(ad.mean, 0.5)
+    np.testing.assert_allclose(np.diag(ad.covariance), 1.0)
+
+
+def test_rgp_adapter_first_observation_sets_prior_mean():
+    ad = RGPAdapter(["a"], [0.0], [1.0], "max", 0.1, points_per_dim=5)
+    ad.reset([0.5])
+    ad.observe(0.1, ad.propose(0.0), 42.0)
+    assert ad.filter.prior_mean == 42.0
+    assert ad.mean.min() > 41.0
+
+
+# -- hyperparameters --------------------------------------------------------------
+
+def test_fit_hyperparameters_with_colored_noise():
+    """The marginal likelihood with the AR(1) noise covariance recovers the
+    noise variance; the white-noise likelihood explains part of the colored
+    noise as structure and underestimates it."""
+    n, dt, psi, noise_var = 200, 0.25, 0.9, 0.1
+    tau = -dt / math.log(psi)
+    times = dt * np.arange(n)
+    U = (0.5 + 0.5 * np.sin(2 * np.pi * times / 20.0))[:, None]
+    err_colored, err_white = [], []
+    for seed in range(2):
+        y = 2.0 + np.sin(6.0 * U[:, 0]) + ar1_noise(np.random.default_rng(seed), n, noise_var, psi)
+        colored = fit_hyperparameters(U, y, times=times, tau=tau, restarts=1)
+        white = fit_hyperparameters(U, y, restarts=1)
+        assert 0.15 < colored["length_scale"][0] < 0.5
+        assert colored["noise_var"] == pytest.approx(noise_var, rel=0.25)
+        err_colored.append(abs(math.log(colored["noise_var"] / noise_var)))
+        err_white.append(abs(math.log(white["noise_var"] / noise_var)))
+    assert np.mean(err_colored) < np.mean(err_white)
+
+
+def test_rgp_adapter_fits_hyperparameters_from_a_window():
+    dt, psi = 0.1, 0.9
+    ad = RGPAdapter(["a"], [0.0], [1.0], "min", dt, hyper_window=20.0, noise_var=1.0, length_scale=0.05,
+                    tau=-dt / math.log(psi), min_time=1e9, hyper_max_points=150)
+    run_closed_loop(ad, lambda p: 2 + 4 * (p[0] - 0.6) ** 2, [0.1], 40.0, dt, 0.02, psi, seed=1)
+    assert ad.hyper is not None
+    assert ad.filter.noise_var == ad.hyper["noise_var"] < 0.2  # the wrong starting noise_var = 1 was corrected
+    assert ad.filter.n_updates == 400  # the window was replayed through the new filter
+
+
+# -- extremum seeking -------------------------------------------------------------------
+
+ES_CASES = [
+    ("min", 1, lambda p: (p[0] - 2.0) ** 2 + 1.0, [0.0], [5.0], [4.0], [2.0], [5.0]),
+    ("max", 1, lambda p: 5.0 - (p[0] - 2.0) ** 2, [0.0], [5.0], [0.5], [2.0], [5.0]),
+    ("min", 2, lambda p: (p[0] - 1.0) ** 2 + 2 * (p[1] + 0.5) ** 2 + 1.0, [-2.0, -2.0], [3.0, 2.0], [2.5, 1.0],
+     [1.0, -0.5], [10.0, 14.0]),
+    ("max", 2, lambda p: 4.0 - (p[0] - 1.0) ** 2 - 2 * (p[1] + 0.5) ** 2, [-2.0, -2.0], [3.0, 2.0], [-1.5, 1.5],
+     [1.0, -0.5], [10.0, 14.0]),
+]
+
+
+@pytest.mark.parametrize("sense,d,f,lo,hi,p0,p_opt,omega", ES_CASES, ids=["1D-min", "1D-max", "2D-min", "2D-max"])
+def test_extremum_seeking_converges_on_a_quadratic(sense, d, f, lo, hi, p0, p_opt, omega):
+    dt = 0.01
+    es = ExtremumSeeking([f"p{i}" for i in range(d)], lo, hi, sense, dt, gain=0.5, omega=omega,
+                         eps_es=2e-3, window=5.0)
+    run_closed_loop(es, f, p0, 200.0, dt, noise_var=1e-4, seed=2)
+    assert es.converged and es.t_converged < 200.0
+    rng_ = np.array(hi) - np.array(lo)
+    assert np.all(np.abs(es.best() - p_opt) <= 0.01 * rng_)
+    assert es.derivative_norm <= 2e-3
+    assert es.reduced_mask is None
+    # dither stopped: propose returns p_hat and stays
+    assert np.array_equal(es.propose(1e3), es.best()) and np.array_equal(es.propose(1e3 + 0.37), es.best())
+    assert 0 < es.optimum_variance() < 1e-3
+
+
+def test_extremum_seeking_dithers_inside_bounds_and_projects():
+    dt = 0.01
+    es = ExtremumSeeking(["p"], [0.0], [1.0], "min", dt, amplitude=0.1, omega=[5.0], gain=0.5, eps_es=1e-6)
+    proposals = run_closed_loop(es, lambda p: -p[0], [0.95], 30.0, dt)  # optimum on the upper bound
+    assert proposals.max() <= 1.0 and proposals.min() >= 0.0
+    assert es.p_hat[0] == 1.0  # projected onto the bound
+    assert not es.converged
+
+
+@pytest.mark.parametrize("omega,why", [([1.0, 1.0], "w_1 = w_2"), ([1.0, 2.0], "2 w_1 = w_2"),
+                                       ([1.0, 1.5, 2.5], "w_1 + w_2 = w_3"), ([1.0, 1.01], "w_1 = w_2")])
+def test_extremum_seeking_refuses_resonant_frequencies(omega, why):
+    names = [f"p{i}" for i in range(len(omega))]
+    with pytest.raises(ValueError, match="omega") as info:
+        ExtremumSeeking(names, [0] * len(omega), [1] * len(omega), omega=omega)
+    assert why in str(info.value)
+
+
+def test_extremum_seeking_default_frequencies_are_distinct():
+    for d in range(1, 7):
+        es = ExtremumSeeking([f"p{i}" for i in range(d)], [0] * d, [1] * d)
+        assert len(set(np.round(es.omega, 9))) == d
+
+
+# -- entropy DoE ------------------------------------------------------------------------
+
+def test_entropy_falls_only_near_visited_points():
+    dt = 0.05
+    doe = EntropyDoE(["p"], [0.0], [10.0], "min", dt, points_per_dim=21, K=1.0, K_ent=0.005, eps=1e-3,
+                     reject_after=1e9, min_time=1e9)
+    doe.reset([2.0])
+    for k in range(100):  # 5 s at p = 2 (scaled 0.2, grid point 4)
+        doe.observe((k + 1) * dt, [2.0], 1.0)
+    d = np.abs(doe.X[:, 0] - 0.2)
+    assert doe.H[4] < 0.02
+    assert np.all(doe.H[d >= 0.5] > 0.9)
+    assert np.all(np.diff(doe.H[4:]) >= 0)  # monotone in distance
+    expected_far = math.exp(-5.0 * (1 - math.exp(-0.005 / (0.8 + 1e-3))))  # eq 55 at d = 0.8
+    assert doe.H[-1] == pytest.approx(expected_far, rel=1e-3)
+
+
+@pytest.mark.parametrize("sense", ["min", "max"])
+def test_entropy_doe_finds_the_optimum(sense):
+    dt = 0.05
+    sign = 1.0 if sense == "min" else -1.0
+    f = lambda p: sign * (0.5 * (p[0] - 3.0) ** 2 + 0.5 * (p[1] - 6.0) ** 2)  # noqa: E731
+    doe = EntropyDoE(["a", "b"], [0.0, 0.0], [10.0, 10.0], sense, dt, points_per_dim=11, K_rej=0.5)
+    proposals = run_closed_loop(doe, f, [9.0, 1.0], 200.0, dt, noise_var=0.01, seed=0)
+    assert doe.converged
+    assert np.linalg.norm(doe.best() - [3.0, 6.0]) <= 1.0 + 1e-9
+    assert doe.reduced_mask.sum() < 0.2 * doe.s
+    assert np.ptp(proposals[:, 0]) > 3 and np.ptp(proposals[:, 1]) > 3  # it explored
+    assert np.isfinite(doe.optimum_variance()) and doe.optimum_variance() >= 0
+    assert np.array_equal(doe.propose(1e4), doe.best())
+
+
+def test_entropy_doe_rls_matches_least_squares():
+    doe = EntropyDoE(["a"], [0.0], [1.0], "min", 0.05, rls_v0=1e8, reject_after=1e9, min_time=1e9)
+    doe.reset([0.5])
+    rng = np.random.default_rng(0)
+    U = rng.uniform(0, 1, 60)
+    y = 1.0 + 2.0 * U - 3.0 * U ** 2 + 0.01 * rng.standard_normal(60)
+    for k, (u, j) in enumerate(zip(U, y)):
+        doe.observe(0.05 * (k + 1), [u], j)
+    Phi = doe.regressors(U[:, None])
+    beta = np.linalg.lstsq(Phi, y, rcond=None)[0]
+    np.testing.assert_allclose(doe.beta, beta, atol=1e-4)
+
+
+# -- interface and settings ----------------------------------------------------------------
+
+def test_every_strategy_is_an_adapter():
+    for kind in STRATEGIES:
+        ad = make_adapter(kind, ["a", "b"], [0, 0], [1, 2], sense="max", dt=0.05)
+        assert isinstance(ad, Adapter)
+        ad.reset([0.5, 1.0])
+        p = ad.propose(0.0)
+        assert p.shape == (2,) and np.all(p >= [0, 0]) and np.all(p <= [1, 2])
+        ad.observe(0.05, p, 1.0)
+        assert ad.best().shape == (2,)
+        mask = ad.reduced_mask
+        assert mask is None if kind == "extremum_seeking" else mask.dtype == bool
+
+
+@pytest.mark.parametrize("cls,kwargs,setting", [
+    (RGPAdapter, dict(lower=[1.0], upper=[1.0]), "lower/upper"),
+    (RGPAdapter, dict(lower=[2.0], upper=[1.0]), "lower/upper"),
+    (ExtremumSeeking, dict(lower=[0.0, 0.0], upper=[1.0]), "lower"),
+    (EntropyDoE, dict(sense="best"), "sense"),
+    (RGPAdapter, dict(dt=0.0), "dt"),
+    (RGPAdapter, dict(tau=-1.0), "tau"),
+    (RGPAdapter, dict(length_scale=0.0), "length_scale"),
+    (RGPAdapter, dict(max_rate=0.0), "max_rate"),
+    (RGPAdapter, dict(k_conf=0.0), "k_conf"),
+    (RGPAdapter, dict(points_per_dim=1), "points_per_dim"),
+    (RGPAdapter, dict(points_per_dim=2.5), "points_per_dim"),
+    (RGPAdapter, dict(n_draws=3), "n_draws"),
+    (RGPAdapter, dict(noise_var=float("nan")), "noise_var"),
+    (ExtremumSeeking, dict(gain=-1.0), "gain"),
+    (ExtremumSeeking, dict(omega_h=0.0), "omega_h"),
+    (ExtremumSeeking, dict(window=0.0), "window"),
+    (ExtremumSeeking, dict(amplitude=0.6), "amplitude"),
+    (ExtremumSeeking, dict(omega=[1.0, 2.0]), "omega"),
+    (EntropyDoE, dict(K=100.0, dt=0.05), "K"),
+    (EntropyDoE, dict(K_ent=0.0), "K_ent"),
+    (EntropyDoE, dict(tau_f=0.0), "tau_f"),
+    (EntropyDoE, dict(K_rej=-0.1), "K_rej"),
+    (EntropyDoE, dict(min_fraction=1.0), "min_fraction"),
+    (EntropyDoE, dict(regressors="cubic"), "regressors"),
+])
+def test_bad_settings_raise_value_error_naming_the_setting(cls, kwargs, setting):
+    args = dict(names=["a"], lower=[0.0], upper=[1.0])
+    args.update(kwargs)
+    with pytest.raises(ValueError) as info:
+        cls(**args)
+    assert str(info.value).startswith(setting), str(info.value)
+
+
+def test_basis_too_large_for_memory_is_refused_with_its_size():
+    with pytest.raises(ValueError, match=r"points_per_dim: 250000 basis points .* 466 GiB"):
+        RGPAdapter(["a", "b"], [0, 0], [1, 1], points_per_dim=500)
+    with pytest.raises(ValueError, match=r"points_per_dim: 441 .*memory_limit"):
+        RGPAdapter(["a", "b"], [0, 0], [1, 1], points_per_dim=21, memory_limit=1e6)
+    RGPAdapter(["a", "b"], [0, 0], [1, 1], points_per_dim=21, memory_limit=2e6)  # 441^2 x 8 = 1.56 MB fits
+
+
+def test_make_adapter_rejects_unknown_strategy_and_setting():
+    with pytest.raises(ValueError, match="strategy"):
+        make_adapter("bayes", ["a"], [0], [1])
+    with pytest.raises(ValueError, match="K_sell: not a setting of rgp"):
+        make_adapter("rgp", ["a"], [0], [1], K_sell=1.0)
+
+
+def test_p0_outside_bounds_and_time_going_backwards_are_refused():
+    ad = RGPAdapter(["a"], [0.0], [1.0], "min", 0.1, points_per_dim=5)
+    with pytest.raises(ValueError, match="p0: a = 2 lies outside"):
+        ad.reset([2.0])
+    ad.reset([0.5])
+    ad.observe(1.0, [0.5], 1.0)
+    with pytest.raises(ValueError, match="^t:"):
+        ad.observe(1.0, [0.5], 1.0)
+    with pytest.raises(ValueError, match="J_inst"):
+        ad.observe(2.0, [0.5], float("nan"))
