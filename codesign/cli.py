@@ -129,7 +129,8 @@ def cmd_adapt(args):
     names = list(spec.names)
     units = [CONTROLLER_PARAMETERS[n].unit for n in names]
     head = ([f"{n}_0 ({u})" for n, u in zip(names, units)] + [f"{n}* ({u})" for n, u in zip(names, units)]
-            + ["conv. time (s)", "J", "var of optimum (eq 90)", "reduced space (%)"])
+            + ["conv. time (s)", "J", "var of optimum (eq 90)", "reduced space (%)", "reduced bounds",
+               "flatness reduced / full (%)"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for initial, r in zip(starts, results):
         t0 = [f"{CONTROLLER_PARAMETERS[n].from_si(initial[n]):.4g}" for n in names]
@@ -139,7 +140,14 @@ def cmd_adapt(args):
         best = [f"{v:.4g}" for v in _typed_controller(r.controller).values()]
         conv = "not converged" if r.convergence_time is None else f"{r.convergence_time:.1f}"
         red = "" if r.reduced_fraction is None else f"{100 * r.reduced_fraction:.1f}"
-        lines.append("| " + " | ".join(t0 + best + [conv, f"{r.J:.5g}", f"{r.optimum_variance:.3g}", red]) + " |")
+        rep = r.adapter_report
+        bounds = flat = ""
+        if rep:
+            lo, hi = _typed_controller(rep["reduced_lower"]), _typed_controller(rep["reduced_upper"])
+            bounds = "; ".join(f"{n} [{lo[n]:.4g}, {hi[n]:.4g}]" for n in names)
+            flat = f"{100 * rep['flatness_reduced']:.2f} / {100 * rep['flatness_full']:.1f}"
+        lines.append("| " + " | ".join(t0 + best + [conv, f"{r.J:.5g}", f"{r.optimum_variance:.3g}", red, bounds,
+                                                    flat]) + " |")
     text = (f"{scenario.name}: {spec.kind} adaptation of {', '.join(names)} ({scenario.mode}, {scenario.objective}), "
             f"evaluation window {spec.eval_seconds:g} s after convergence\n\n" + "\n".join(lines))
     print(text)

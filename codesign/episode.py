@@ -9,6 +9,8 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import SimulationError
 from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
 
@@ -30,6 +32,8 @@ class AdapterSpec:
     lower, upper, initial : their bounds and starting values, SI
     settings : keyword settings of the adapter class
     eval_seconds : length of the evaluation window after convergence (eqs 22, 24, 51), s
+    warmup : seconds of flight at the initial values before the adapter sees
+        the index (the start-up transient is no information about p_c)
     """
     kind: str
     names: tuple
@@ -38,6 +42,7 @@ class AdapterSpec:
     initial: tuple
     settings: dict = field(default_factory=dict)
     eval_seconds: float = 60.0
+    warmup: float = 20.0
 
     def build(self, sense: str, dt: float):
         from .inner import make_adapter
@@ -104,6 +109,7 @@ class EpisodeResult:
     convergence_time: float | None = None
     optimum_variance: float | None = None
     reduced_fraction: float | None = None
+    adapter_report: dict = field(default_factory=dict)
 
     @property
     def ok(self):
@@ -114,7 +120,7 @@ class EpisodeResult:
                 "simulated_seconds": self.simulated_seconds, "wall_seconds": self.wall_seconds,
                 "reason": self.reason, "failure_time": self.failure_time,
                 "convergence_time": self.convergence_time, "optimum_variance": self.optimum_variance,
-                "reduced_fraction": self.reduced_fraction}
+                "reduced_fraction": self.reduced_fraction, **self.adapter_report}
 
 
 def plant_outputs(extra=()):
@@ -174,7 +180,8 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         controller.reset()
         for k in range(n_steps):
             t = k * dt
-            if adapter is not None and t_c is None:
+            adapting = adapter is not None and t_c is None and t >= spec.warmup
+            if adapting:
                 p = adapter.propose(t).tolist()
                 for name, value in zip(adapted, p):
                     controller.set(name, value)
@@ -185,6 +192,8 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             t_end = t + dt
             j_inst = objective(*[y[i] for i in io])
             if adapter is not None and t_c is None:
+                if not adapting:
+                    continue
                 adapter.observe(t_end, p, j_inst)
                 if adapter.converged or t_end >= latest_start - 1e-9:
                     t_c = t_end
@@ -218,11 +227,26 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         mask = adapter.reduced_mask
         extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
                      optimum_variance=float(adapter.optimum_variance()),
-                     reduced_fraction=None if mask is None else float(mask.mean()))
+                     reduced_fraction=None if mask is None else float(mask.mean()),
+                     adapter_report=_surface_report(adapter, adapted))
     if not (math.isfinite(J) and span > 0):
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)
     return EpisodeResult("ok", J, pf_mean, t_final, wall, "", None, trace_names, trace, **extra)
+
+
+def _surface_report(adapter, names):
+    """Bounds of the reduced space and the flatness (eq 84) of the adapter's
+    response surface over it and over the full space, where it has them."""
+    basis, mean, mask = (getattr(adapter, a, None) for a in ("basis", "mean", "reduced_mask"))
+    if basis is None or mean is None or mask is None:
+        return {}
+    from .inner import flatness
+
+    mean, mask = np.asarray(mean), np.asarray(mask)
+    return {"reduced_lower": dict(zip(names, basis[mask].min(axis=0).tolist())),
+            "reduced_upper": dict(zip(names, basis[mask].max(axis=0).tolist())),
+            "flatness_reduced": flatness(mean[mask]), "flatness_full": flatness(mean)}
 
 
 _PLANTS = {}

@@ -120,6 +120,7 @@ class _Builder:
         self.perturbation = defaults_si(PERTURBATION_PARAMETERS)
         self.inner_strategy = None
         self.inner_eval = 60.0
+        self.inner_warmup = 20.0
         self.inner_parameters = {}
         self.inner_settings = {}
 
@@ -209,7 +210,7 @@ class _Builder:
                 self.set_weight(where, name, value)
             else:
                 self.set_timing(where, name, value)
-        inner = self._section(data, "inner", {"strategy", "eval_seconds", "parameters", "settings"})
+        inner = self._section(data, "inner", {"strategy", "eval_seconds", "warmup", "parameters", "settings"})
         if inner:
             self.read_inner(inner)
         episode = self._section(data, "episode", {"duration", "trace_every"})
@@ -233,6 +234,10 @@ class _Builder:
             self.inner_eval = _number(self.source, "inner.eval_seconds", inner["eval_seconds"])
             if not self.inner_eval > 0:
                 raise ScenarioError(self.source, "inner.eval_seconds", "must be positive")
+        if "warmup" in inner:
+            self.inner_warmup = _number(self.source, "inner.warmup", inner["warmup"])
+            if self.inner_warmup < 0:
+                raise ScenarioError(self.source, "inner.warmup", "must not be negative")
         params = self._section(inner, "parameters", None, "inner.parameters")
         if not params:
             raise ScenarioError(self.source, "inner.parameters", "name at least one controller parameter to adapt")
@@ -288,8 +293,9 @@ class _Builder:
 
             names = tuple(self.inner_parameters)
             lo, hi, x0 = (tuple(v[i] for v in self.inner_parameters.values()) for i in range(3))
-            scenario.adapter = AdapterSpec(self.inner_strategy, names, lo, hi, x0, self.inner_settings, self.inner_eval)
-            if scenario.adapter.eval_seconds >= self.duration:
+            scenario.adapter = AdapterSpec(self.inner_strategy, names, lo, hi, x0, self.inner_settings, self.inner_eval,
+                                           self.inner_warmup)
+            if scenario.adapter.eval_seconds + scenario.adapter.warmup >= self.duration:
                 raise ScenarioError(self.source, "inner.eval_seconds",
                                     f"{self.inner_eval:g} s leaves no time to adapt in a {self.duration:g} s episode")
             sense = "min" if objective == "quality_of_flight" else "max"

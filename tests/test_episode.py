@@ -139,3 +139,51 @@ def test_sweep_command_tabulates_a_grid(tmp_path):
     rows = (tmp_path / "sweep.csv").read_text().splitlines()
     assert rows[0].startswith("theta_sp,status,J") and len(rows) == 3
     assert "| theta_sp | J |" in (tmp_path / "sweep.md").read_text() and "best: theta_sp = " in proc.stdout
+
+
+def test_rgp_adaptation_of_the_pitch_set_point_converges_near_the_brute_force_best():
+    """Study (a) of docs/studies.md in miniature: from 2 deg, RGP-C reduces
+    [0, 20] deg to an interval holding the brute-force best (11 deg, 1 deg
+    sweep) and flat to 5 % (eq 84), then evaluates J there."""
+    result, config = episode(SCENARIOS / "adapt_stationary.toml")
+    assert result.ok and result.convergence_time is not None
+    report = result.adapter_report
+    lo, hi = (math.degrees(report[k]["theta_sp"]) for k in ("reduced_lower", "reduced_upper"))
+    assert lo <= 11.0 <= hi and hi - lo < 10
+    assert report["flatness_reduced"] <= 0.05 < report["flatness_full"]
+    assert 8 <= math.degrees(result.controller["theta_sp"]) <= 14
+    assert result.simulated_seconds == pytest.approx(result.convergence_time + config.adapter.eval_seconds, abs=0.03)
+    assert result.J < 3.2 and result.optimum_variance > 0
+
+
+@pytest.mark.parametrize("inner, field, reason", [
+    ("strategy = 'simplex'\n[inner.parameters]\ntheta_sp = [0, 20, 2]\n", "inner.strategy", "not one of"),
+    ("strategy = 'rgp'\n[inner.parameters]\ntheta_sp = [20, 0, 2]\n", "inner.parameters.theta_sp", "must be below"),
+    ("strategy = 'rgp'\n[inner.parameters]\ntheta_sp = [0, 20, 30]\n", "inner.parameters.theta_sp", "outside"),
+    ("strategy = 'rgp'\n[inner.parameters]\nkp_phi = [0, 1, 0.2]\n", "inner.parameters.kp_phi", "cannot change"),
+    ("strategy = 'rgp'\n[inner.parameters]\ntheta_sp = [0, 20, 2]\n[inner.settings]\ntau = -1\n",
+     "inner.settings", "tau"),
+    ("strategy = 'rgp'\n[inner.parameters]\ntheta_sp = [0, 20, 2]\n[inner.settings]\nlenght_scale = 0.2\n",
+     "inner.settings", "lenght_scale: not a setting of rgp"),
+    ("strategy = 'rgp'\n[inner.parameters]\ntheta_sp = [0, 20, 2]\n[inner.settings]\npoints_per_dim = 100000\n",
+     "inner.settings", "points_per_dim"),
+])
+def test_bad_inner_loop_settings_are_named_before_anything_runs(tmp_path, inner, field, reason):
+    path = tmp_path / "inner.toml"
+    path.write_text("[inner]\n" + inner)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.field == field and reason in info.value.reason
+
+
+def test_adapt_command_prints_the_table_of_several_starts(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "adapt", str(SCENARIOS / "adapt_stationary.toml"),
+                           "--start", "theta_sp=2", "--start", "theta_sp=18", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| 2 ") or line.startswith("| 18 ")]
+    assert len(rows) == 2
+    optima = [float(r.split("|")[2]) for r in rows]
+    assert abs(optima[0] - optima[1]) <= 2.0  # 10 % of the range
+    data = json.loads((tmp_path / "adapt.json").read_text())
+    assert [d["initial"]["theta_sp"] for d in data] == pytest.approx([2, 18])
