@@ -14,4 +14,4 @@ out=docs/calibration
 # the unstable corner of the square-wave study: far-forward centre of mass, nearly neutral buoyancy
 "$codesign" sweep scenarios/squarewave.toml -q --grid x_cm=0.42,0.56 --grid net_buoyancy=0.05,0.4 \
     --grid a_sq=5,25 --grid T_sq=3,15 --out $out/target4_corners
-"$(dirname "$codesign")/python" bench/calibration_report.py
+"$(dirname "$codesign")/python" bench/fill_report.py bench/calibration_template.md docs/calibration.md

@@ -36,6 +36,10 @@ class LocalExecutor:
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or default_workers()
+        # one BLAS thread per worker: the workers already fill the cores, and
+        # threaded BLAS on small matrices would only fight over them
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
         ctx = multiprocessing.get_context("spawn")
         self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
 

@@ -1,0 +1,71 @@
+"""Pareto fronts of extremum seeking against RGP-C (dissertation Fig 18):
+several convergence thresholds, several plant designs; the mean convergence
+time and the mean integral index per threshold.
+
+    python bench/pareto.py [--out docs/studies/d_pareto]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import statistics
+import sys
+
+from codesign.episode import run_episode_on
+from codesign.executors import LocalExecutor
+from codesign.scenario import load_scenario
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+PLANTS = ["x_cm=0.44", "x_cm=0.48", "x_cm=0.52"]
+STUDIES = {
+    "extremum seeking (eps_ES, 1/s)": ("adapt_stationary_es.toml", "eps_es", [3e-3, 1e-3, 3e-4]),
+    "RGP-C (eps_R)": ("adapt_stationary.toml", "eps_R", [0.10, 0.05, 0.02]),
+}
+
+
+def task(item):
+    fmu, config = item
+    return run_episode_on(fmu, config)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(ROOT / "docs" / "studies" / "d_pareto"))
+    parser.add_argument("--workers", type=int, default=0)
+    args = parser.parse_args(argv)
+    items, keys = [], []
+    for label, (scenario, setting, thresholds) in STUDIES.items():
+        for threshold in thresholds:
+            for plant in PLANTS:
+                sc = load_scenario(ROOT / "scenarios" / scenario, assignments=[plant])
+                config = sc.episode_config()
+                config.adapter = dataclasses.replace(config.adapter,
+                                                     settings={**config.adapter.settings, setting: threshold})
+                items.append((str(sc.fmu_path()), config))
+                keys.append((label, threshold, plant))
+    results = {}
+    with LocalExecutor(args.workers or None) as ex:
+        for i, r in ex.map(task, items):
+            results[keys[i]] = r
+    lines = ["| adapter (threshold) | threshold | mean convergence time (s) | mean J (eq 22) | converged |",
+             "|---|---|---|---|---|"]
+    for label, (_, _, thresholds) in STUDIES.items():
+        for threshold in thresholds:
+            rs = [results[(label, threshold, p)] for p in PLANTS]
+            ok = [r for r in rs if r.ok]
+            times = [r.convergence_time for r in ok if r.convergence_time is not None]
+            mean_t = f"{statistics.mean(times):.1f}" if times else "-"
+            mean_j = f"{statistics.mean(r.J for r in ok):.4f}" if ok else "-"
+            lines.append(f"| {label} | {threshold:g} | {mean_t} | {mean_j} | {len(times)} of {len(rs)} |")
+    text = ("Pareto fronts, stationary flight, pitch set-point in [0, 20] deg from 2 deg, plants "
+            + ", ".join(PLANTS) + "\n\n" + "\n".join(lines))
+    print(text)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "pareto.md").write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Inner-loop studies of docs/studies.md (issue 4), each beside a brute-force sweep.
+#   bash bench/studies.sh [path/to/codesign]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+codesign=${1:-.venv/bin/codesign}
+out=docs/studies
+# (a) stationary flight, pitch set-point in [0, 20] deg from 2 deg (Table 4, Fig 16-17)
+"$codesign" adapt scenarios/adapt_stationary.toml --start theta_sp=2 --start theta_sp=6 --start theta_sp=14 \
+    --start theta_sp=18 --out $out/a_stationary_rgp
+"$codesign" sweep scenarios/stationary.toml -q --grid theta_sp=0:20:21 --out $out/a_stationary_sweep
+# (b) simulated crosswind, (Theta_lim, beta_bar_sp) with eq 91 (Table 5, Fig 20-21);
+#     brute force: docs/calibration/target5_crosswind (bench/calibration.sh)
+"$codesign" adapt scenarios/adapt_crosswind.toml --out $out/b_crosswind_rgp
+# (c) square-wave crosswind, (a_sq, T_sq), three initial conditions (Tables 6-7);
+#     brute force: docs/calibration/target4_squarewave
+"$codesign" adapt scenarios/adapt_squarewave.toml --start a_sq=7,T_sq=5 --start a_sq=10,T_sq=8 \
+    --start a_sq=10,T_sq=10 --out $out/c_squarewave_rgp
+# (d) Pareto fronts of extremum seeking against RGP-C (Fig 18)
+"$(dirname "$codesign")/python" bench/pareto.py --out $out/d_pareto
+"$(dirname "$codesign")/python" bench/fill_report.py bench/studies_template.md docs/studies.md
