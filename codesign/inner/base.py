@@ -200,3 +200,15 @@ class ParameterSpace:
             raise ValueError(f"{label}: {self.names[i]} = {arr[i]:g} lies outside "
                              f"[{self.lower[i]:g}, {self.upper[i]:g}]")
         return np.clip(arr, self.lower, self.upper)
+
+
+def check_observation(t, J_inst, t_last):
+    """(t, J) as floats, or ValueError: J_inst must be finite and time must
+    move forward from the previous observation at t_last (None: the first)."""
+    J = float(J_inst)
+    if not math.isfinite(J):
+        raise ValueError(f"J_inst: must be finite, got {J_inst!r}")
+    t = float(t)
+    if t_last is not None and t <= t_last:
+        raise ValueError(f"t: observations must move forward in time, got {t:g} after {t_last:g}")
+    return t, J

@@ -38,7 +38,7 @@ from collections import deque
 
 import numpy as np
 
-from .base import (DEFAULT_MEMORY_LIMIT, ParameterSpace, check_points_per_dim, check_positive, check_sense,
+from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_points_per_dim, check_positive, check_sense,
                    flatness, regular_grid)
 
 __all__ = ["EntropyDoE", "quadratic_regressors", "linear_regressors"]
@@ -262,12 +262,7 @@ class EntropyDoE:
         """Entropy update (eq 55), RLS update (eqs 58-61), rejection (eq 62)
         and the convergence test, for J_inst measured at p_c (SI) at time t."""
         self._require_reset()
-        J = float(J_inst)
-        if not math.isfinite(J):
-            raise ValueError(f"J_inst: must be finite, got {J_inst!r}")
-        t = float(t)
-        if self.t_last is not None and t <= self.t_last:
-            raise ValueError(f"t: observations must move forward in time, got {t:g} after {self.t_last:g}")
+        t, J = check_observation(t, J_inst, self.t_last)
         if self.converged:
             return
         h = self.dt if self.t_last is None else t - self.t_last

@@ -28,7 +28,7 @@ from collections import deque
 
 import numpy as np
 
-from .base import DEFAULT_MEMORY_LIMIT, ParameterSpace, check_positive, check_sense
+from .base import check_observation, DEFAULT_MEMORY_LIMIT, ParameterSpace, check_positive, check_sense
 
 __all__ = ["ExtremumSeeking", "check_frequencies", "default_frequencies"]
 
@@ -248,12 +248,7 @@ class ExtremumSeeking:
         """One ES step from the index measured at time t (p_c is not needed by
         the law: the dither of the last propose() is demodulated)."""
         self._require_reset()
-        J = float(J_inst)
-        if not math.isfinite(J):
-            raise ValueError(f"J_inst: must be finite, got {J_inst!r}")
-        t = float(t)
-        if self.t_last is not None and t <= self.t_last:
-            raise ValueError(f"t: observations must move forward in time, got {t:g} after {self.t_last:g}")
+        t, J = check_observation(t, J_inst, self.t_last)
         h = self.dt if self.t_last is None else t - self.t_last
         if self.t_first is None:
             self.t_first = t

@@ -40,7 +40,7 @@ import scipy.optimize
 import scipy.special
 from filterpy.kalman import KalmanFilter
 
-from .base import (DEFAULT_MEMORY_LIMIT, ParameterSpace, check_memory, check_points_per_dim, check_positive,
+from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_memory, check_points_per_dim, check_positive,
                    check_sense, flatness, regular_grid)
 
 __all__ = ["se_kernel", "RGPCFilter", "RGPAdapter", "optimum_moments_mc", "optimum_moments_independent",
@@ -740,12 +740,7 @@ class RGPAdapter:
         """RGP-C update with J_inst measured at p_c (SI) at time t, then
         reduction (eqs 81-83) and the convergence test (eqs 84-86)."""
         self._require_reset()
-        J = float(J_inst)
-        if not math.isfinite(J):
-            raise ValueError(f"J_inst: must be finite, got {J_inst!r}")
-        t = float(t)
-        if self.t_last is not None and t <= self.t_last:
-            raise ValueError(f"t: observations must move forward in time, got {t:g} after {self.t_last:g}")
+        t, J = check_observation(t, J_inst, self.t_last)
         if self.converged:
             return
         u = self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True))
