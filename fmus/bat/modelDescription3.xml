@@ -177,12 +177,12 @@
     <Output valueReference="89" dependencies=""/>
     <Output valueReference="90" dependencies=""/>
     <Output valueReference="91" dependencies=""/>
-    <Output valueReference="92" dependencies=""/>
-    <Output valueReference="93" dependencies=""/>
-    <Output valueReference="94" dependencies=""/>
-    <Output valueReference="95" dependencies=""/>
-    <Output valueReference="96" dependencies=""/>
-    <Output valueReference="97" dependencies=""/>
+    <Output valueReference="92"/>
+    <Output valueReference="93"/>
+    <Output valueReference="94"/>
+    <Output valueReference="95"/>
+    <Output valueReference="96"/>
+    <Output valueReference="97"/>
     <Output valueReference="98" dependencies=""/>
     <Output valueReference="99" dependencies=""/>
     <InitialUnknown valueReference="64"/>

@@ -221,6 +221,8 @@ LOG_CATEGORIES = [
     ("logSolver", "CVODE statistics per doStep"),
 ]
 DISPLAY = {"rad": ("deg", 180 / math.pi), "rad/s": ("deg/s", 180 / math.pi)}
+# outputs with direct feedthrough: the flow and tether-speed commands act on them within the step
+FEEDTHROUGH = {"alpha", "beta", "v_app", "power_factor", "tension", "energy"}
 
 
 def value_references():
@@ -231,17 +233,10 @@ def fmt(x):
     return repr(float(x))
 
 
-def model_description_xml(fmi_version="2.0"):
-    vrs = value_references()
-    out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           '<fmiModelDescription fmiVersion="2.0" modelName="BAT" guid=%s' % quoteattr(GUID),
-           '  description="Buoyant Airborne Turbine, lab scale (codesign), CVODE inside doStep"',
-           '  generationTool="codesign fmus/bat/variables.py" variableNamingConvention="flat"',
-           '  numberOfEventIndicators="0">',
-           '  <CoSimulation modelIdentifier="BAT" canHandleVariableCommunicationStepSize="true"',
-           '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="false"',
-           '    canBeInstantiatedOnlyOncePerProcess="false" needsExecutionTool="false"/>',
-           '  <UnitDefinitions>']
+def _shared_blocks():
+    """Unit definitions (closing tag included), log categories and the default
+    experiment: the same in both FMI versions."""
+    out = []
     for name, exps in UNITS.items():
         attrs = " ".join(f'{k}="{v}"' for k, v in exps.items())
         out.append(f'    <Unit name="{name}"><BaseUnit {attrs}/>' if attrs else f'    <Unit name="{name}"><BaseUnit/>')
@@ -255,6 +250,39 @@ def model_description_xml(fmi_version="2.0"):
         out.append(f'    <Category name="{cat}" description={quoteattr(text)}/>')
     out.append('  </LogCategories>')
     out.append('  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="1e-06" stepSize="0.025"/>')
+    return out
+
+
+def _value_attrs(v):
+    """unit, displayUnit, start, min and max attributes of a variable."""
+    attrs = [f'unit="{v.unit}"']
+    if v.unit in DISPLAY:
+        attrs.append(f'displayUnit="{DISPLAY[v.unit][0]}"')
+    for key in ("start", "min", "max"):
+        value = getattr(v, key)
+        if value is not None:
+            attrs.append(f'{key}="{fmt(value)}"')
+    return attrs
+
+
+def _dependencies(v):
+    """Outputs that depend on the inputs directly declare no dependency list
+    (all knowns); the others depend on the state only."""
+    return "" if v.name in FEEDTHROUGH else ' dependencies=""'
+
+
+def model_description_xml():
+    vrs = value_references()
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           '<fmiModelDescription fmiVersion="2.0" modelName="BAT" guid=%s' % quoteattr(GUID),
+           '  description="Buoyant Airborne Turbine, lab scale (codesign), CVODE inside doStep"',
+           '  generationTool="codesign fmus/bat/variables.py" variableNamingConvention="flat"',
+           '  numberOfEventIndicators="0">',
+           '  <CoSimulation modelIdentifier="BAT" canHandleVariableCommunicationStepSize="true"',
+           '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="false"',
+           '    canBeInstantiatedOnlyOncePerProcess="false" needsExecutionTool="false"/>',
+           '  <UnitDefinitions>']
+    out += _shared_blocks()
     out.append('  <ModelVariables>')
     for v in VARIABLES:
         vr = vrs[v.name]
@@ -262,21 +290,10 @@ def model_description_xml(fmi_version="2.0"):
                  f'causality="{v.causality}"']
         if v.causality == "parameter":
             attrs += ['variability="fixed"', 'initial="exact"']
-        elif v.causality == "output":
-            attrs += ['variability="continuous"']
         else:
             attrs += ['variability="continuous"']
-        real = [f'unit="{v.unit}"']
-        if v.unit in DISPLAY:
-            real.append(f'displayUnit="{DISPLAY[v.unit][0]}"')
-        if v.start is not None:
-            real.append(f'start="{fmt(v.start)}"')
-        if v.min is not None:
-            real.append(f'min="{fmt(v.min)}"')
-        if v.max is not None:
-            real.append(f'max="{fmt(v.max)}"')
         out.append(f'    <!-- {vr} --><ScalarVariable {" ".join(attrs)}>')
-        out.append(f'      <Real {" ".join(real)}/>')
+        out.append(f'      <Real {" ".join(_value_attrs(v))}/>')
         out.append('    </ScalarVariable>')
     out.append('  </ModelVariables>')
     out.append('  <ModelStructure>')
@@ -284,7 +301,7 @@ def model_description_xml(fmi_version="2.0"):
     index = {v.name: i + 1 for i, v in enumerate(VARIABLES)}
     for v in VARIABLES:
         if v.causality == "output":
-            out.append(f'      <Unknown index="{index[v.name]}" dependencies=""/>')
+            out.append(f'      <Unknown index="{index[v.name]}"{_dependencies(v)}/>')
     out.append('    </Outputs>')
     out.append('    <InitialUnknowns>')
     for v in VARIABLES:
@@ -315,19 +332,7 @@ def model_description3_xml():
            '    maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
            '    hasEventMode="false"/>',
            '  <UnitDefinitions>']
-    for name, exps in UNITS.items():
-        attrs = " ".join(f'{k}="{v}"' for k, v in exps.items())
-        out.append(f'    <Unit name="{name}"><BaseUnit {attrs}/>' if attrs else f'    <Unit name="{name}"><BaseUnit/>')
-        if name in DISPLAY:
-            dn, factor = DISPLAY[name]
-            out.append(f'      <DisplayUnit name="{dn}" factor="{fmt(factor)}"/>')
-        out.append('    </Unit>')
-    out.append('  </UnitDefinitions>')
-    out.append('  <LogCategories>')
-    for cat, text in LOG_CATEGORIES:
-        out.append(f'    <Category name="{cat}" description={quoteattr(text)}/>')
-    out.append('  </LogCategories>')
-    out.append('  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="1e-06" stepSize="0.025"/>')
+    out += _shared_blocks()
     out.append('  <ModelVariables>')
     out.append(f'    <Float64 name="time" valueReference="{TIME_VR}" causality="independent" variability="continuous"'
                ' unit="s" description="Simulation time"/>')
@@ -338,21 +343,13 @@ def model_description3_xml():
             attrs += ['variability="fixed"', 'initial="exact"']
         else:
             attrs += ['variability="continuous"']
-        attrs.append(f'unit="{v.unit}"')
-        if v.unit in DISPLAY:
-            attrs.append(f'displayUnit="{DISPLAY[v.unit][0]}"')
-        if v.start is not None:
-            attrs.append(f'start="{fmt(v.start)}"')
-        if v.min is not None:
-            attrs.append(f'min="{fmt(v.min)}"')
-        if v.max is not None:
-            attrs.append(f'max="{fmt(v.max)}"')
+        attrs += _value_attrs(v)
         out.append(f'    <Float64 {" ".join(attrs)}/>')
     out.append('  </ModelVariables>')
     out.append('  <ModelStructure>')
     for v in VARIABLES:
         if v.causality == "output":
-            out.append(f'    <Output valueReference="{vrs[v.name]}" dependencies=""/>')
+            out.append(f'    <Output valueReference="{vrs[v.name]}"{_dependencies(v)}/>')
     for v in VARIABLES:
         if v.causality == "output":
             out.append(f'    <InitialUnknown valueReference="{vrs[v.name]}"/>')
