@@ -14,17 +14,23 @@ def bat_fmu():
 
 
 @pytest.fixture
-def bat_plant(bat_fmu):
-    """A factory of BAT plants with chosen inputs and outputs; all are closed at the end."""
+def plants():
+    """A factory of plants over any FMU; all are closed at the end."""
     from codesign.plant import FMUPlant
 
-    plants = []
+    made = []
 
-    def make(inputs=(), outputs=(), **kwargs):
-        plant = FMUPlant(bat_fmu, inputs, outputs, **kwargs)
-        plants.append(plant)
+    def make(fmu, inputs=(), outputs=(), **kwargs):
+        plant = FMUPlant(fmu, inputs, outputs, **kwargs)
+        made.append(plant)
         return plant
 
     yield make
-    for plant in plants:
+    for plant in made:
         plant.close()
+
+
+@pytest.fixture
+def bat_plant(bat_fmu, plants):
+    """A factory of BAT plants with chosen inputs and outputs."""
+    return lambda inputs=(), outputs=(), **kwargs: plants(bat_fmu, inputs, outputs, **kwargs)

@@ -12,7 +12,6 @@ from fmpy.validation import validate_fmu
 
 from codesign import fmubuild
 from codesign.errors import SimulationError
-from codesign.plant import FMUPlant
 
 DT = 0.025
 INPUTS = ["u_center", "u_stbd", "u_port", "rudder", "v_wind_x", "v_wind_y", "v_wind_z"]
@@ -23,21 +22,6 @@ OUTPUTS = ["x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r", "
 @pytest.fixture(scope="session")
 def bat3_fmu():
     return fmubuild.build_fmu("bat3")
-
-
-@pytest.fixture
-def plants():
-    """A factory of plants over any FMU; all are closed at the end."""
-    made = []
-
-    def make(fmu, inputs=(), outputs=(), **kwargs):
-        plant = FMUPlant(fmu, inputs, outputs, **kwargs)
-        made.append(plant)
-        return plant
-
-    yield make
-    for plant in made:
-        plant.close()
 
 
 def drive(t):

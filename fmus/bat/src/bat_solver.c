@@ -105,6 +105,16 @@ static const char *failure_reason(const double g[N_ROOTS], char *buffer, size_t 
     return buffer;
 }
 
+int bat_instance_start(BatSolver *b)
+{
+    bat_set_start_values(b);
+    if (bat_solver_create(b)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "could not create the CVODE solver");
+        return 1;
+    }
+    return 0;
+}
+
 int bat_solver_create(BatSolver *b)
 {
     if (SUNContext_Create(NULL, &b->ctx) != 0)

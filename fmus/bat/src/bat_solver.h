@@ -74,6 +74,8 @@ void bat_set_start_values(BatSolver *b);
 /* CVODE for this instance; 0 on success.  bat_solver_free is safe on a
    partly created solver. */
 int bat_solver_create(BatSolver *b);
+/* Start values and a fresh CVODE solver for a new instance; 0 on success (logs why not). */
+int bat_instance_start(BatSolver *b);
 void bat_solver_free(BatSolver *b);
 
 /* Phase changes; `function` names the FMI call in messages. */

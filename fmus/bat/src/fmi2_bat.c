@@ -65,11 +65,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         bat_log(&b->core, BAT_ERROR, "logStatusError", "GUID %s does not match this binary's %s", guid ? guid : "(null)", BAT_GUID);
         goto error;
     }
-    bat_set_start_values(&b->core);
-    if (bat_solver_create(&b->core)) {
-        bat_log(&b->core, BAT_ERROR, "logStatusError", "could not create the CVODE solver");
+    if (bat_instance_start(&b->core))
         goto error;
-    }
     return b;
 error:
     bat_solver_free(&b->core);

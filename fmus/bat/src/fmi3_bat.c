@@ -117,11 +117,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                 instantiationToken ? instantiationToken : "(null)", BAT_GUID);
         goto error;
     }
-    bat_set_start_values(&b->core);
-    if (bat_solver_create(&b->core)) {
-        bat_log(&b->core, BAT_ERROR, "logStatusError", "could not create the CVODE solver");
+    if (bat_instance_start(&b->core))
         goto error;
-    }
     return b;
 error:
     bat_solver_free(&b->core);
