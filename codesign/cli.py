@@ -1,6 +1,6 @@
 """codesign: nested plant/controller co-design over FMUs.
 
-Commands: build-fmu, episode, adapt, sweep.
+Commands: run, resume, episode, adapt, sweep, build-fmu.
 """
 from __future__ import annotations
 
@@ -216,6 +216,64 @@ def cmd_sweep(args):
     return 0
 
 
+def cmd_run(args):
+    """A nested co-design study (outer loop over [design], inner loop per episode)."""
+    from .study import start_study
+
+    scenario = _scenario(args)
+    out = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / _slug(scenario.name)
+    store = start_study(scenario, out, seed=args.seed)
+    return _run_study(args, store, scenario)
+
+
+def cmd_resume(args):
+    """Continues a stopped study from its store."""
+    from .study import resume_study
+
+    store, scenario = resume_study(args.run_dir)
+    return _run_study(args, store, scenario)
+
+
+def _run_study(args, store, scenario):
+    from .executors import make_executor
+    from .progress import Progress
+    from .study import format_result, run_study
+
+    progress = Progress(enabled=not args.quiet, verbose=args.verbose, sense=scenario.sense)
+    outer = scenario.outer
+    if not args.quiet:
+        print(f"{scenario.name}: {outer.strategy} outer loop over {', '.join(scenario.design.names)}, "
+              f"{scenario.adapter.kind + ' inner loop over ' + ', '.join(scenario.adapter.names) if scenario.adapter else 'fixed controller'}"
+              f"; {outer.iterations} iterations of {outer.batch_size}; store {store.path}", file=sys.stderr)
+    executor = make_executor(args.workers or None, args.dask)
+    try:
+        study = run_study(store, scenario, executor, progress)
+    finally:
+        executor.close()
+        store.close()
+    result = study.result
+    print(format_result(result))
+    best = result.get("best")
+    if best:
+        values = {**best["plant"], **best["controller"]}
+        objective = best.get("objective")
+        print("\nbest design: " + ", ".join(f"{n} = {v:.5g}" for n, v in values.items())
+              + (f"; J = {objective:.6g}" if objective is not None else ""))
+    e = result["episodes"]
+    print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['crashed']} crashed), "
+          f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.path}")
+    if study.status != "done":
+        print(f"codesign {args.command}: study stopped: {study.reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _slug(name):
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "study"
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="codesign", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"codesign {__version__}")
@@ -234,6 +292,24 @@ def build_parser():
                        help="controller, perturbation, objective or plant parameter (angles in degrees)")
         p.add_argument("--duration", type=float, help="episode length, s")
         p.add_argument("--fmu", help="replace the scenario's FMU")
+
+    def study_options(p):
+        p.add_argument("--workers", type=int, default=0, help="worker processes (default: all cores)")
+        p.add_argument("--dask", metavar="ADDRESS",
+                       help="run episodes on a Dask cluster: a scheduler address, or 'local' for one on loopback")
+        p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+    p = sub.add_parser("run", help="a nested co-design study; writes DIR/study.sqlite and DIR/result.json")
+    scenario_options(p)
+    p.add_argument("--out", help="run directory (default: runs/<scenario name>)")
+    p.add_argument("--seed", type=int, help="replace the scenario's outer.seed")
+    study_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("resume", help="continue a stopped study; finished episodes are not rerun")
+    p.add_argument("run_dir", help="the study's run directory")
+    study_options(p)
+    p.set_defaults(func=cmd_resume)
 
     p = sub.add_parser("episode", help="one closed-loop episode; writes trace.csv and summary.json")
     scenario_options(p)

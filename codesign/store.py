@@ -1,0 +1,173 @@
+"""The study's store: one SQLite file in the run directory (stdlib sqlite3,
+write-ahead log).  It holds the scenario as run, every proposed batch, every
+episode as soon as it ends and every finished iteration, so that a study
+killed at any moment resumes without rerunning a finished episode.
+
+Only the study's main process writes; workers return their results to it.
+"""
+from __future__ import annotations
+
+import json
+import pathlib
+import sqlite3
+import time
+from dataclasses import dataclass, field
+
+from .errors import CodesignError
+
+__all__ = ["Store", "StoreError", "EpisodeRecord", "STORE_NAME"]
+
+STORE_NAME = "study.sqlite"
+SCHEMA_VERSION = 1
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS batches (
+    iteration INTEGER PRIMARY KEY,
+    points TEXT NOT NULL,            -- JSON list of SI design vectors
+    proposed_at REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS episodes (
+    role TEXT NOT NULL,              -- 'batch', 'confirm' or 'compare'
+    iteration INTEGER NOT NULL,      -- outer iteration (-1 after the last)
+    slot INTEGER NOT NULL,           -- index in the batch or comparison
+    design TEXT NOT NULL,            -- JSON SI design vector
+    status TEXT NOT NULL,            -- 'ok', 'failed' (the plant) or 'crashed' (the worker)
+    J REAL,
+    optimum_variance REAL,           -- eq 90, of J_inst
+    controller TEXT NOT NULL,        -- JSON converged controller parameters, SI
+    convergence_time REAL,
+    reason TEXT NOT NULL,
+    seed INTEGER,
+    simulated_seconds REAL NOT NULL,
+    wall_seconds REAL NOT NULL,
+    summary TEXT NOT NULL,           -- JSON EpisodeResult.summary()
+    finished_at REAL NOT NULL,
+    PRIMARY KEY (role, iteration, slot));
+CREATE TABLE IF NOT EXISTS iterations (
+    iteration INTEGER PRIMARY KEY,
+    summary TEXT NOT NULL,           -- JSON row of the per-iteration table
+    finished_at REAL NOT NULL);
+"""
+
+
+class StoreError(CodesignError, RuntimeError):
+    """A run directory that cannot be used (missing, foreign, or of another version)."""
+
+
+@dataclass
+class EpisodeRecord:
+    role: str
+    iteration: int
+    slot: int
+    design: list
+    status: str
+    J: float | None
+    optimum_variance: float | None = None
+    controller: dict = field(default_factory=dict)
+    convergence_time: float | None = None
+    reason: str = ""
+    seed: int | None = None
+    simulated_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def ok(self):
+        return self.status == "ok"
+
+
+class Store:
+    """Open (``create=True``: create) the store of a run directory."""
+
+    def __init__(self, run_dir, create=False):
+        self.run_dir = pathlib.Path(run_dir)
+        self.path = self.run_dir / STORE_NAME
+        if create:
+            if self.path.exists():
+                raise StoreError(f"{self.run_dir}: already holds a study ({STORE_NAME}); continue it with "
+                                 f"`codesign resume {self.run_dir}` or choose another --out")
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+        elif not self.path.is_file():
+            raise StoreError(f"{self.run_dir}: no study here ({STORE_NAME} not found)")
+        self._db = sqlite3.connect(self.path, isolation_level=None)
+        try:
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a killed process loses nothing committed
+            self._db.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{self.path}: not a codesign store ({exc})") from None
+        if create:
+            self.set_meta(schema_version=SCHEMA_VERSION, created=time.time())
+        elif self.meta("schema_version") != SCHEMA_VERSION:
+            raise StoreError(f"{self.path}: store schema version {self.meta('schema_version')!r}, "
+                             f"this codesign reads version {SCHEMA_VERSION}")
+
+    def close(self):
+        self._db.close()
+
+    # -- metadata ------------------------------------------------------
+    def set_meta(self, **values):
+        with self._db:
+            self._db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                                 [(k, json.dumps(v)) for k, v in values.items()])
+
+    def meta(self, key, default=None):
+        row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return default if row is None else json.loads(row[0])
+
+    # -- batches -------------------------------------------------------
+    def save_batch(self, iteration, points):
+        with self._db:
+            self._db.execute("INSERT INTO batches VALUES (?, ?, ?)",
+                             (iteration, json.dumps([list(map(float, p)) for p in points]), time.time()))
+
+    def batch(self, iteration):
+        row = self._db.execute("SELECT points FROM batches WHERE iteration = ?", (iteration,)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    # -- episodes ------------------------------------------------------
+    def save_episode(self, r: EpisodeRecord):
+        with self._db:
+            self._db.execute(
+                "INSERT INTO episodes VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (r.role, r.iteration, r.slot, json.dumps(list(map(float, r.design))), r.status, r.J,
+                 r.optimum_variance, json.dumps(r.controller), r.convergence_time, r.reason, r.seed,
+                 r.simulated_seconds, r.wall_seconds, json.dumps(r.summary), time.time()))
+
+    def episodes(self, role=None, iteration=None) -> list[EpisodeRecord]:
+        query, args = "SELECT * FROM episodes", []
+        clauses = []
+        if role is not None:
+            clauses.append("role = ?")
+            args.append(role)
+        if iteration is not None:
+            clauses.append("iteration = ?")
+            args.append(iteration)
+        if clauses:
+            query += " WHERE " + " AND ".join(clauses)
+        query += " ORDER BY iteration, role, slot"
+        out = []
+        for row in self._db.execute(query, args):
+            (role_, it, slot, design, status, J, var, controller, t_c, reason, seed, sim, wall, summary, _) = row
+            out.append(EpisodeRecord(role_, it, slot, json.loads(design), status, J, var, json.loads(controller),
+                                     t_c, reason, seed, sim, wall, json.loads(summary)))
+        return out
+
+    # -- iterations ----------------------------------------------------
+    def save_iteration(self, iteration, summary: dict):
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO iterations VALUES (?, ?, ?)",
+                             (iteration, json.dumps(summary), time.time()))
+
+    def iterations(self) -> list[dict]:
+        return [json.loads(s) for (s,) in self._db.execute("SELECT summary FROM iterations ORDER BY iteration")]
+
+    def totals(self) -> dict:
+        """Episode counts and simulated/wall seconds over the whole store."""
+        rows = self._db.execute("SELECT status, COUNT(*), SUM(simulated_seconds), SUM(wall_seconds) "
+                                "FROM episodes GROUP BY status").fetchall()
+        counts = {status: n for status, n, _, _ in rows}
+        return {"episodes": sum(counts.values()), "ok": counts.get("ok", 0), "failed": counts.get("failed", 0),
+                "crashed": counts.get("crashed", 0),
+                "simulated_seconds": float(sum(s or 0.0 for _, _, s, _ in rows)),
+                "episode_wall_seconds": float(sum(w or 0.0 for _, _, _, w in rows))}

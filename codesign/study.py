@@ -1,0 +1,427 @@
+"""The nested co-design study (dissertation Fig 2, 10, 11, 29, 31, 34, 37).
+
+Outer loop, between experiments: the outer strategy (codesign.outer)
+proposes a batch of designs from the reduced candidate set; one episode per
+design runs on the executor, each with the scenario's inner-loop adapter
+optimising the controller during the episode; every episode is stored as
+it ends; the strategy is told the successful results (J and the variance of
+the optimum, eq 90) and excludes the failed ones, refits its response
+surface and reduces the design space (eqs 35, 47-49).  After the last
+iteration a confirmation episode runs at the perceived optimum, and the
+Table 16 comparison against the nominal plant and controller.
+
+Data flow: scenario -> study -> episodes -> store -> result.json.  A
+stopped study resumes from its store: finished episodes are never rerun,
+and the strategy is rebuilt by replaying the stored results with the same
+per-iteration random streams, so it reaches the decisions an uninterrupted
+run would have reached.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import pathlib
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import __version__
+from .episode import EpisodeResult, run_episode_on
+from .errors import CodesignError
+from .executors import TaskFailure
+from .scenario import Scenario, load_scenario
+from .store import EpisodeRecord, Store, StoreError
+
+__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "RESULT_NAME"]
+
+log = logging.getLogger(__name__)
+
+RESULT_NAME = "result.json"
+
+
+class StudyError(CodesignError, RuntimeError):
+    """A study that cannot start or go on (the message says why)."""
+
+
+@dataclass
+class StudyResult:
+    status: str      # "done" or "stopped"
+    reason: str
+    result: dict     # the content of result.json
+    path: pathlib.Path
+
+
+def file_sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
+    """Creates the run directory's store for a new study of ``scenario``."""
+    if scenario.outer is None or scenario.design is None:
+        raise StudyError(f"{scenario.source}: no study to run: the scenario needs [design] and [outer] tables "
+                         "(docs/scenarios.md); `codesign episode` runs a single episode")
+    if seed is not None:
+        scenario.outer.seed = int(seed)
+    store = Store(run_dir, create=True)
+    store.set_meta(scenario_text=scenario.text, scenario_source=scenario.source, fmu=str(scenario.fmu),
+                   fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
+                   codesign_version=__version__, started=time.time())
+    return store
+
+
+def resume_study(run_dir):
+    """Opens a stopped study: (store, scenario as it was run)."""
+    store = Store(run_dir)
+    scenario = load_scenario(store.meta("scenario_source"), text=store.meta("scenario_text"))
+    scenario.fmu = store.meta("fmu")
+    scenario.outer.seed = store.meta("seed")
+    digest = file_sha256(scenario.fmu_path())
+    if digest != store.meta("fmu_sha256"):
+        raise StudyError(f"{run_dir}: the FMU {scenario.fmu_path()} has changed since the study started "
+                         f"(sha256 {digest[:12]} now, {store.meta('fmu_sha256')[:12]} then); its stored episodes "
+                         "would not be comparable with new ones: start a new study instead")
+    return store, scenario
+
+
+# -- episodes -------------------------------------------------------------
+
+def _episode_task(fmu_path, item):
+    return run_episode_on(fmu_path, item)
+
+
+class _Episodes:
+    """Builds the episode configurations of a study and runs them on the
+    executor, storing each result as it ends."""
+
+    def __init__(self, scenario, store, executor, progress):
+        self.scenario, self.store, self.executor, self.progress = scenario, store, executor, progress
+        self.fmu = str(scenario.fmu_path())
+
+    def config(self, point, seed, controller_override=None, adaptive=True):
+        s = self.scenario
+        config = s.episode_config()
+        config.trace_every = 0
+        plant, controller = s.design.split(point)
+        config.plant.update(plant)
+        config.controller.update(controller)
+        if controller_override:
+            config.controller.update(controller_override)
+        if config.adapter is not None:
+            if adaptive:
+                if "seed" in _adapter_settings(config.adapter.kind):
+                    config.adapter = replace(config.adapter, settings={**config.adapter.settings, "seed": seed})
+            else:
+                # fixed-parameter episode of the same length as an adaptive one's evaluation: warm-up, then
+                # the evaluation window (eq 51)
+                spec = config.adapter
+                config.adapter = None
+                config.duration = spec.warmup + spec.eval_seconds
+                config.window = (spec.warmup, config.duration)
+        return config
+
+    def run(self, role, iteration, jobs):
+        """jobs: list of (slot, point, seed, config).  Returns {slot: EpisodeRecord}."""
+        records = {}
+        if not jobs:
+            return records
+        by_index = list(jobs)
+        for index, outcome in self.executor.map(_episode_task, [j[3] for j in by_index], shared_file=self.fmu):
+            slot, point, seed, _ = by_index[index]
+            record = _record(role, iteration, slot, point, seed, outcome)
+            self.store.save_episode(record)
+            records[slot] = record
+            self.progress.episode_done(record)
+        return records
+
+
+def _adapter_settings(kind):
+    import inspect
+
+    from .inner import STRATEGIES
+
+    return inspect.signature(STRATEGIES[kind]).parameters
+
+
+def _record(role, iteration, slot, point, seed, outcome) -> EpisodeRecord:
+    if isinstance(outcome, TaskFailure):
+        return EpisodeRecord(role, iteration, slot, list(point), "crashed", None, reason=f"{outcome.kind}: "
+                             f"{outcome.message}", seed=seed)
+    r: EpisodeResult = outcome
+    return EpisodeRecord(role, iteration, slot, list(point), r.status, r.J, r.optimum_variance, dict(r.controller),
+                         r.convergence_time, r.reason, seed, r.simulated_seconds, r.wall_seconds, r.summary())
+
+
+def _episode_seed(seed, iteration, slot):
+    return int(np.random.SeedSequence([seed, iteration + 1, slot]).generate_state(1)[0])
+
+
+# -- the study ------------------------------------------------------------
+
+def run_study(store: Store, scenario: Scenario, executor, progress=None) -> StudyResult:
+    """Runs (or continues) the study in ``store`` to its end and writes
+    result.json.  ``progress``: a codesign.progress.Progress (or None)."""
+    from .outer import CandidateSet, make_strategy
+    from .progress import Progress
+
+    progress = progress or Progress(enabled=False)
+    outer, space = scenario.outer, scenario.design
+    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
+    strategy = make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
+    episodes = _Episodes(scenario, store, executor, progress)
+    wall_start = time.perf_counter()
+    rows, status, reason = [], "done", ""
+    progress.start(total=outer.iterations * outer.batch_size + _final_episodes(scenario),
+                   done=len(store.episodes()))
+    summary = None
+    for iteration in range(outer.iterations):
+        points = store.batch(iteration)
+        if points is None:
+            points = strategy.propose(outer.batch_size, np.random.default_rng([outer.seed, iteration, 0])).tolist()
+            if not points:
+                reason = f"iteration {iteration + 1}: no candidate designs left to propose"
+                status = "stopped" if iteration == 0 else "done"
+                break
+            store.save_batch(iteration, points)
+        done = {r.slot: r for r in store.episodes("batch", iteration)}
+        jobs = [(slot, p, seed, episodes.config(p, seed)) for slot, p in enumerate(points)
+                if slot not in done for seed in [_episode_seed(outer.seed, iteration, slot)]]
+        done.update(episodes.run("batch", iteration, jobs))
+        results = [done[slot] for slot in range(len(points))]
+        ok = [r for r in results if r.ok]
+        failed = [r for r in results if not r.ok]
+        if failed:
+            strategy.exclude(np.array([r.design for r in failed]))
+        if ok:
+            strategy.tell(np.array([r.design for r in ok]), np.array([r.J for r in ok]),
+                          _noise_variances(scenario, ok))
+        if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
+            reasons = sorted({r.reason for r in failed})
+            status, reason = "stopped", (f"iteration {iteration + 1}: {len(failed)} of {len(results)} episodes "
+                                         f"failed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''}); "
+                                         "the design space or the controller is probably wrong for this plant")
+            break
+        summary = strategy.update(np.random.default_rng([outer.seed, iteration, 1]))
+        row = _iteration_row(scenario, iteration, summary, store, ok, failed)
+        stored = {s["iteration"]: s for s in store.iterations()}
+        if iteration + 1 in stored and stored[iteration + 1]["best_design"] != row["best_design"]:
+            log.warning("iteration %d replayed to a different design than stored", iteration + 1)
+        store.save_iteration(iteration + 1, row)
+        rows.append(row)
+        progress.iteration_done(row, _format_row(scenario, row))
+        if summary.reduced_percent >= outer.stop_reduction:
+            reason = f"design space reduced by {summary.reduced_percent:.1f} % (stop_reduction {outer.stop_reduction:g} %)"
+            break
+        if outer.stop_flatness > 0 and summary.flatness_percent <= outer.stop_flatness:
+            reason = (f"response surface flat to {summary.flatness_percent:.2f} % over the reduced space "
+                      f"(stop_flatness {outer.stop_flatness:g} %)")
+            break
+    else:
+        reason = f"{outer.iterations} iterations"
+    final = {}
+    if status == "done" and summary is not None:
+        final = _finish(scenario, store, episodes, strategy, summary, rows)
+    result = _result(scenario, store, status, reason, rows, final, time.perf_counter() - wall_start)
+    path = store.run_dir / "result.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    tmp.replace(path)
+    store.set_meta(status=status, reason=reason)
+    progress.finish()
+    return StudyResult(status, reason, result, path)
+
+
+def _final_episodes(scenario):
+    return (1 if scenario.outer.confirm else 0) + (4 if scenario.outer.confirm and scenario.outer.compare else 0)
+
+
+def _noise_variances(scenario, records):
+    """Per-point noise of the outer GP: the inner loop's variance of the
+    optimum (eq 90, of J_inst) in units of the episode's J (eq 22 integrates
+    J_inst over the evaluation window, eq 24 averages it); None without it."""
+    spec = scenario.adapter
+    if spec is None:
+        return None
+    variances = [r.optimum_variance for r in records]
+    if any(v is None or not math.isfinite(v) for v in variances):
+        return None
+    integral = scenario.episode_config().make_objective().integral
+    scale = spec.eval_seconds ** 2 if integral else 1.0
+    return np.array(variances) * scale
+
+
+def _nearest_record(design_point, records, space):
+    span = np.array(space.upper) - np.array(space.lower)
+    d = [np.linalg.norm((np.array(r.design) - design_point) / span) for r in records]
+    return records[int(np.argmin(d))]
+
+
+def _iteration_row(scenario, iteration, summary, store, ok, failed):
+    space = scenario.design
+    point = np.array([summary.best_point[n] for n in space.names])
+    evaluated = [r for r in store.episodes("batch") if r.ok and r.iteration <= iteration]
+    nearest = _nearest_record(point, evaluated, space)
+    return {"iteration": iteration + 1, "best_design": space.typed(point),
+            "controller": _typed_controller(nearest.controller),
+            "controller_from": space.typed(nearest.design),
+            "predicted_J": summary.predicted_J, "predicted_sd": summary.predicted_sd,
+            "reduced_percent": summary.reduced_percent, "flatness_percent": summary.flatness_percent,
+            "episodes_ok": len(ok), "episodes_failed": len(failed), "model": summary.model}
+
+
+def _typed_controller(values):
+    from .flight.parameters import CONTROLLER_PARAMETERS
+
+    return {n: CONTROLLER_PARAMETERS[n].from_si(v) for n, v in values.items()}
+
+
+def _format_row(scenario, row):
+    design = ", ".join(f"{n} = {v:.4g}" for n, v in row["best_design"].items())
+    controller = ", ".join(f"{n} = {v:.4g}" for n, v in row["controller"].items())
+    return (f"iteration {row['iteration']}: best {design}" + (f"; {controller}" if controller else "")
+            + f"; J^ = {row['predicted_J']:.5g} +- {row['predicted_sd']:.2g}; "
+            f"reduction {row['reduced_percent']:.1f} %; {row['episodes_ok']} ok, {row['episodes_failed']} failed")
+
+
+def _finish(scenario, store, episodes, strategy, summary, rows):
+    """The confirmation episode at the perceived optimum and the Table 16
+    comparison with the nominal plant and controller."""
+    outer, space = scenario.outer, scenario.design
+    best = [summary.best_point[n] for n in space.names]
+    final = {"design": best}
+    if not outer.confirm:
+        return final
+    stored = {(r.role, r.slot): r for r in store.episodes(iteration=-1)}
+    seed = _episode_seed(outer.seed, -1, 0)
+    if ("confirm", 0) not in stored:
+        stored.update({("confirm", s): r for s, r in episodes.run(
+            "confirm", -1, [(0, best, seed, episodes.config(best, seed))]).items()})
+    confirm = stored[("confirm", 0)]
+    final["confirm"] = confirm
+    if not confirm.ok or not outer.compare:
+        return final
+    adapted = dict(confirm.controller)
+    nominal_point = _nominal_point(scenario)
+    nominal_controller = ({n: v for n, v in zip(scenario.adapter.names, scenario.adapter.initial)}
+                          if scenario.adapter else {})
+    cases = [("optimal system", best, adapted), ("optimal plant, nominal controller", best, nominal_controller),
+             ("nominal plant, optimal controller", nominal_point, adapted),
+             ("nominal system", nominal_point, nominal_controller)]
+    if scenario.adapter is None:  # controller design variables are part of the point: mix them explicitly
+        cases = _mix_fixed_controller_cases(scenario, best, nominal_point)
+    jobs = [(slot, point, None, episodes.config(point, None, controller, adaptive=False))
+            for slot, (_, point, controller) in enumerate(cases) if ("compare", slot) not in stored]
+    stored.update({("compare", s): r for s, r in episodes.run("compare", -1, jobs).items()})
+    final["compare"] = [(label, point, controller, stored[("compare", slot)])
+                        for slot, (label, point, controller) in enumerate(cases)]
+    return final
+
+
+def _nominal_point(scenario):
+    """The design variables at the scenario's nominal values: its plant
+    parameters (else the FMU's start values) and controller values."""
+    from .plant import read_variables
+
+    variables = read_variables(scenario.fmu_path())
+    point = []
+    for name, kind in zip(scenario.design.names, scenario.design.kinds):
+        if kind == "controller":
+            point.append(scenario.controller[name])
+        elif name in scenario.plant:
+            point.append(scenario.plant[name])
+        else:
+            point.append(variables[name].start)
+    return point
+
+
+def _mix_fixed_controller_cases(scenario, best, nominal):
+    kinds = scenario.design.kinds
+
+    def mix(plant_from, controller_from):
+        return [p if k == "plant" else c for p, c, k in zip(plant_from, controller_from, kinds)]
+
+    return [("optimal system", best, {}), ("optimal plant, nominal controller", mix(best, nominal), {}),
+            ("nominal plant, optimal controller", mix(nominal, best), {}), ("nominal system", nominal, {})]
+
+
+def _result(scenario, store, status, reason, rows, final, wall_seconds):
+    space = scenario.design
+    totals = store.totals()
+    out = {"status": status, "reason": reason, "name": scenario.name, "scenario": scenario.source,
+           "fmu": str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
+           "objective": {"kind": scenario.objective, "sense": scenario.sense},
+           "strategy": {"outer": scenario.outer.strategy, "inner": scenario.adapter.kind if scenario.adapter else None},
+           "seed": scenario.outer.seed, "design_variables": {
+               n: {"kind": k, "lower": lo / u[1], "upper": hi / u[1], "unit": u[0]}
+               for n, k, lo, hi, u in zip(space.names, space.kinds, space.lower, space.upper, space.units)},
+           "iterations": rows, "episodes": {k: totals[k] for k in ("episodes", "ok", "failed", "crashed")},
+           "simulated_seconds": totals["simulated_seconds"], "episode_wall_seconds": totals["episode_wall_seconds"],
+           "wall_seconds_this_run": wall_seconds, "codesign_version": __version__,
+           "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    if not final:
+        return out
+    plant, controller = space.split(final["design"])
+    best = {"plant": _typed_plant(scenario, plant), "plant_si": plant, "controller": _typed_controller(controller),
+            "controller_si": controller, "predicted_J": rows[-1]["predicted_J"] if rows else None}
+    confirm = final.get("confirm")
+    if confirm is not None:
+        best["controller_si"] = {**controller, **confirm.controller}
+        best["controller"] = _typed_controller(best["controller_si"])
+        best["confirm"] = {"status": confirm.status, "J": confirm.J, "reason": confirm.reason,
+                           "convergence_time": confirm.convergence_time}
+        best["objective"] = confirm.J
+    compare = final.get("compare")
+    if compare:
+        table = []
+        for label, point, ctrl, record in compare:
+            p, c = space.split(point)
+            table.append({"case": label, "plant": _typed_plant(scenario, p),
+                          "controller": _typed_controller({**c, **ctrl}), "status": record.status, "J": record.J,
+                          "reason": record.reason})
+        out["table16"] = table
+        if compare[0][3].ok:
+            best["objective"] = compare[0][3].J  # the fixed-parameter episode an export reproduces
+            spec = scenario.adapter
+            best["objective_episode"] = ({"duration": spec.warmup + spec.eval_seconds,
+                                          "window": [spec.warmup, spec.warmup + spec.eval_seconds]} if spec else
+                                         {"duration": scenario.duration, "window": list(scenario.window)})
+    out["best"] = best
+    return out
+
+
+def _typed_plant(scenario, plant):
+    units = dict(zip(scenario.design.names, scenario.design.units))
+    return {n: v / units[n][1] for n, v in plant.items()}
+
+
+def format_result(result: dict) -> str:
+    """The per-iteration table (Tables 9-15) and the Table 16 comparison, as Markdown."""
+    lines = []
+    rows = result.get("iterations", [])
+    if rows:
+        design = list(rows[0]["best_design"])
+        controller = list(rows[0]["controller"])
+        head = ["iteration", *[f"{n}*" for n in design], *[f"{n}*" for n in controller], "J^ (predicted)",
+                "% reduction"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for row in rows:
+            cells = [str(row["iteration"]), *[f"{row['best_design'][n]:.4g}" for n in design],
+                     *[f"{row['controller'].get(n, float('nan')):.4g}" for n in controller],
+                     f"{row['predicted_J']:.5g}", f"{row['reduced_percent']:.2f}"]
+            lines.append("| " + " | ".join(cells) + " |")
+    if "table16" in result:
+        t = result["table16"]
+        plant_names, ctrl_names = list(t[0]["plant"]), list(t[0]["controller"])
+        head = ["case", *plant_names, *ctrl_names, "J"]
+        lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for row in t:
+            J = f"{row['J']:.5g}" if row["J"] is not None else f"failed: {row['reason']}"
+            lines.append("| " + " | ".join([row["case"], *[f"{row['plant'][n]:.4g}" for n in plant_names],
+                                            *[f"{row['controller'][n]:.4g}" for n in ctrl_names], J]) + " |")
+    return "\n".join(lines)

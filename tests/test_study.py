@@ -1,0 +1,194 @@
+"""The nested study end to end on the bundled BAT: `codesign run`, its store,
+resume after SIGKILL, Dask against the process pool, failed episodes and
+scenario mistakes."""
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from codesign.scenario import ScenarioError, load_scenario
+from codesign.store import EpisodeRecord, Store, StoreError
+
+from conftest import REPO
+
+QUICK = REPO / "scenarios" / "quick.toml"
+
+
+def run_cli(*args, timeout=900):
+    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO)
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """The quick study, uninterrupted, on the process pool."""
+    out = tmp_path_factory.mktemp("quick") / "run"
+    proc = run_cli("run", QUICK, "--out", out, "--workers", 2)
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads((out / "result.json").read_text()), proc
+
+
+def test_run_writes_result_json_with_design_objective_and_iteration_table(quick_run):
+    out, result, proc = quick_run
+    scenario = load_scenario(QUICK)
+    assert result["status"] == "done"
+    best = result["best"]
+    for name, (lo, hi) in zip(scenario.design.names, zip(scenario.design.lower, scenario.design.upper)):
+        assert lo <= best["plant_si"][name] <= hi
+    assert 0 <= best["controller"]["theta_sp"] <= 20
+    assert best["objective"] > 0 and best["confirm"]["status"] == "ok"
+    assert len(result["iterations"]) == scenario.outer.iterations
+    reductions = [row["reduced_percent"] for row in result["iterations"]]
+    assert reductions == sorted(reductions)  # the reduced space only shrinks
+    n = scenario.outer.iterations * scenario.outer.batch_size + 5
+    assert result["episodes"]["episodes"] == n and result["simulated_seconds"] > 0
+    # Table 16: the optimised system is at least as good as the nominal one
+    table = {row["case"]: row["J"] for row in result["table16"]}
+    assert table["optimal system"] <= table["nominal system"] * 1.02
+    assert "| iteration |" in proc.stdout and "best design:" in proc.stdout
+
+
+def test_store_holds_the_scenario_every_episode_and_iteration(quick_run):
+    out, result, _ = quick_run
+    store = Store(out)
+    assert load_scenario(store.meta("scenario_source"), text=store.meta("scenario_text")).name == "quick"
+    episodes = store.episodes("batch")
+    assert len(episodes) == 8 and all(e.seed is not None and e.wall_seconds > 0 for e in episodes)
+    assert [row["iteration"] for row in store.iterations()] == [1, 2]
+    with sqlite3.connect(out / "study.sqlite") as db:
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_a_second_run_into_the_same_directory_is_refused(quick_run):
+    out, _, _ = quick_run
+    proc = run_cli("run", QUICK, "--out", out)
+    assert proc.returncode == 1 and "codesign resume" in proc.stderr
+
+
+def test_study_killed_during_a_batch_resumes_to_the_same_design(quick_run, tmp_path):
+    _, reference, _ = quick_run
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "codesign.cli", "run", str(QUICK), "--out", str(out),
+                             "--workers", "2", "-q"], cwd=REPO, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    done = 0
+    while time.time() < deadline and proc.poll() is None:  # kill after two episodes, inside the first batch
+        time.sleep(0.5)
+        if (out / "study.sqlite").exists():
+            try:
+                with sqlite3.connect(out / "study.sqlite") as db:
+                    done = db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+            except sqlite3.OperationalError:
+                continue
+            if done >= 2:
+                break
+    assert proc.poll() is None, "the study ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    store = Store(out)
+    before = {(e.iteration, e.slot): e.J for e in store.episodes("batch")}
+    store.close()
+    assert 2 <= len(before) < 8
+    resumed = run_cli("resume", out, "--workers", 2)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming" in resumed.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["best"]["plant_si"] == reference["best"]["plant_si"]
+    assert result["best"]["objective"] == pytest.approx(reference["best"]["objective"], rel=1e-9)
+    after = {(e.iteration, e.slot): e.J for e in Store(out).episodes("batch")}
+    assert {k: after[k] for k in before} == before  # finished episodes were kept, not rerun
+    assert result["episodes"]["episodes"] == reference["episodes"]["episodes"]
+
+
+def test_dask_local_cluster_gives_the_process_pool_results(quick_run, tmp_path):
+    pytest.importorskip("distributed")
+    _, reference, _ = quick_run
+    out = tmp_path / "dask"
+    proc = run_cli("run", QUICK, "--out", out, "--dask", "local", "--workers", 2)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["best"]["plant_si"] == reference["best"]["plant_si"]
+    assert [r["best_design"] for r in result["iterations"]] == [r["best_design"] for r in reference["iterations"]]
+    assert result["best"]["objective"] == pytest.approx(reference["best"]["objective"], rel=1e-9)
+
+
+def test_failed_episodes_are_stored_kept_out_of_the_model_and_stop_a_bad_study(tmp_path):
+    # a roll set-point far beyond what the winches can hold, on a nearly neutral body: every episode diverges
+    text = QUICK.read_text().replace("[controller]", "") + "\n[controller]\nphi_sp = 45.0\n"
+    text = text.replace("x_cm = 0.48\nK_A = 1.0", "x_cm = 0.48\nK_A = 1.0\nnet_buoyancy = 0.01")
+    path = tmp_path / "doomed.toml"
+    path.write_text(text)
+    out = tmp_path / "doomed"
+    proc = run_cli("run", path, "--out", out, "--workers", 2)
+    result = json.loads((out / "result.json").read_text())
+    assert proc.returncode == 1 and "study stopped" in proc.stderr and "episodes failed" in proc.stderr
+    assert result["status"] == "stopped" and "best" not in result
+    episodes = Store(out).episodes("batch")
+    assert episodes and all(not e.ok and e.reason and e.J is None for e in episodes)
+
+
+def test_scenario_with_several_mistakes_reports_each_once_and_runs_nothing(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text(QUICK.read_text().replace("x_cm = [0.42, 0.50]", "x_cm = [0.42, 1.5]")
+                    .replace("batch_size = 4", "batch_size = 0")
+                    .replace('strategy = "gp_bo"', 'strategy = "gp_bo"\nitertions = 3')
+                    .replace("K_A = [0.4, 1.2]", "K_A = [1.2, 0.4]"))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    found = {(e.field, e.reason.split(";")[0]) for e in info.value.errors}
+    assert len(info.value.errors) == 4 == len(found)
+    fields = {e.field for e in info.value.errors}
+    assert fields == {"design.x_cm", "design.K_A", "outer.batch_size", "outer.itertions"}
+    assert all(str(path) in line for line in str(info.value).splitlines())
+    proc = run_cli("run", path, "--out", tmp_path / "never")
+    assert proc.returncode == 1 and len(proc.stderr.strip().splitlines()) == 4
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("outer, field, reason", [
+    ("strategy = 'simplex'", "outer.strategy", "not one of"),
+    ("strategy = 'gp_bo'\nbatch_size = 100000", "outer.batch_size", "exceeds"),
+    ("strategy = 'gp_bo'\n[outer.settings]\nacquisiton = 'ei'", "outer.settings", "acquisiton"),
+    ("strategy = 'gp_bo'\nconfirm = 'yes'", "outer.confirm", "true or false"),
+])
+def test_outer_mistakes_are_named(tmp_path, outer, field, reason):
+    path = tmp_path / "outer.toml"
+    path.write_text("[design]\nx_cm = [0.44, 0.52]\n[outer]\n" + outer + "\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.field == field and reason in info.value.reason
+
+
+def test_design_variables_must_be_settable_and_not_adapted(tmp_path):
+    path = tmp_path / "design.toml"
+    path.write_text(QUICK.read_text().replace("K_A = [0.4, 1.2]", "K_A = [0.4, 1.2]\ntheta_sp = [5, 15]\n"
+                                              "tension = [0, 1]"))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    reasons = {e.field: e.reason for e in info.value.errors}
+    assert "adapted by the inner loop" in reasons["design.theta_sp"]
+    assert "not a settable parameter" in reasons["design.tension"]
+
+
+def test_store_refuses_a_foreign_file_and_a_missing_study(tmp_path):
+    with pytest.raises(StoreError, match="no study here"):
+        Store(tmp_path)
+    (tmp_path / "study.sqlite").write_text("not a database, just text " * 100)
+    with pytest.raises(StoreError, match="not a codesign store"):
+        Store(tmp_path)
+
+
+def test_store_round_trips_an_episode_record(tmp_path):
+    store = Store(tmp_path / "s", create=True)
+    record = EpisodeRecord("batch", 0, 3, [0.5, 1.25], "failed", None, None, {"theta_sp": 0.2}, None,
+                           "tether went slack", 7, 12.5, 0.3, {"status": "failed"})
+    store.save_episode(record)
+    store.close()
+    (back,) = Store(tmp_path / "s").episodes()
+    assert back == record
