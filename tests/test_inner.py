@@ -270,6 +270,69 @@ def test_rgp_adapter_first_observation_sets_prior_mean():
     assert ad.mean.min() > 41.0
 
 
+def test_average_window_feeds_the_filter_block_means():
+    """With average_window the filter sees one observation per block: the
+    mean J_inst of the block at the block's mean scaled parameters, at the
+    block's end; the same as feeding those means to the filter directly."""
+    dt, W = 0.1, 0.5
+    ad = RGPAdapter(["a"], [0.0], [2.0], "max", dt, points_per_dim=7, length_scale=0.4, noise_var=0.01, tau=0.3,
+                    average_window=W, min_time=1e9)
+    ref = RGPCFilter(ad.X, 0.4, 1.0, 0.01, 0.3, dt)
+    ad.reset([0.2])
+    ref.reset()
+    blocks, block = [], []
+    for k in range(1, 41):
+        t = k * dt
+        p = ad.propose(t - dt)
+        J = 1.0 + p[0] + 0.3 * math.sin(k)
+        ad.observe(t, p, J)
+        block.append((p[0] / 2.0, J))
+        if k % 5 == 0:  # blocks of W / dt = 5 samples
+            blocks.append((t, np.mean([b[0] for b in block]), np.mean([b[1] for b in block])))
+            block = []
+    assert ad.n_observations == ad.filter.n_updates == len(blocks) == 8
+    assert ad.filter.prior_mean == pytest.approx(blocks[0][2])  # the first block mean, not the first sample
+    ref.prior_mean = blocks[0][2]
+    ref.reset()
+    for t, u, J in blocks:
+        ref.update([u], J, t)
+    np.testing.assert_allclose(ad.filter.kf.x, ref.kf.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ad.filter.kf.P, ref.kf.P, rtol=0, atol=1e-12)
+    assert ad.filter.psi == pytest.approx(math.exp(-W / 0.3))
+
+
+def test_lap_averaging_removes_a_periodic_scatter():
+    """J_inst = f(p) + a lap-periodic term (std 0.4, as the crosswind power
+    factor) + a little white noise.  RGP-C on every sample with an AR(1)
+    model of the scatter learns f slowly; on lap means (average_window = the
+    lap) the periodic term cancels, f is learnt far better, the space is
+    reduced further, and the true optimum is kept."""
+    dt, lap, duration = 0.1, 3.0, 400.0
+    f = lambda p: 1.45 - 0.3 * (p[0] - 0.7) ** 2  # noqa: E731  (max 1.45 at 0.7)
+    lap_term = lambda t: 0.45 * math.sin(2 * math.pi * t / lap) + 0.3 * math.sin(4 * math.pi * t / lap + 1.0)  # noqa: E731
+    common = dict(points_per_dim=11, length_scale=0.3, signal_var=0.01, max_rate=0.02, min_time=1e9)
+    results = {}
+    for label, settings in [("sample", dict(noise_var=0.16, tau=0.3)),
+                            ("lap", dict(noise_var=1e-4, tau=1.0, average_window=lap))]:
+        errors, fractions, kept = [], [], []
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            ad = RGPAdapter(["a"], [0.0], [1.0], "max", dt, **common, **settings)
+            ad.reset([0.1])
+            for k in range(int(round(duration / dt))):
+                t = k * dt
+                p = ad.propose(t)
+                ad.observe(t + dt, p, f(p) + lap_term(t + dt) + 0.01 * rng.standard_normal())
+            truth = np.array([f(x) for x in ad.basis])
+            errors.append(np.sqrt(np.mean((ad.mean - truth) ** 2)))
+            fractions.append(ad.reduced_mask.mean())
+            kept.append(bool(ad.reduced_mask[7]))  # basis point 0.7
+        results[label] = (np.mean(errors), np.mean(fractions), all(kept))
+    assert results["lap"][0] < 0.5 * results["sample"][0]   # measured 0.005 against 0.022
+    assert results["lap"][1] < 0.5 <= results["sample"][1]   # measured 27 % against 100 %
+    assert results["lap"][2] and results["sample"][2]
+
+
 # -- hyperparameters --------------------------------------------------------------
 
 def test_fit_hyperparameters_with_colored_noise():
@@ -427,6 +490,7 @@ def test_every_strategy_is_an_adapter():
     (RGPAdapter, dict(points_per_dim=1), "points_per_dim"),
     (RGPAdapter, dict(points_per_dim=2.5), "points_per_dim"),
     (RGPAdapter, dict(n_draws=3), "n_draws"),
+    (RGPAdapter, dict(average_window=0.0), "average_window"),
     (RGPAdapter, dict(noise_var=float("nan")), "noise_var"),
     (ExtremumSeeking, dict(gain=-1.0), "gain"),
     (ExtremumSeeking, dict(omega_h=0.0), "omega_h"),

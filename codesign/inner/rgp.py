@@ -26,6 +26,13 @@ n_k = psi n_(k-1) + w_k, psi = exp(-h / tau) for the time h between samples
 n_k (what J_inst scatters by at a fixed p_c); the white driving noise then
 has variance sigma_w^2 = noise_var (1 - psi^2), the sigma^2 of eq 77.  The
 plain RGP treats n_k as white with variance noise_var.
+
+Lap means.  When the scatter of J_inst is periodic (a crosswind lap), an
+AR(1) model of it grossly overstates the noise left in a long average: its
+low-frequency density 2 tau noise_var stays finite while that of a periodic
+term is zero.  ``average_window`` (RGPAdapter) then feeds the filter one
+observation per block of whole laps, the block's mean J_inst at its mean
+parameters, and noise_var and tau describe the scatter of those means.
 """
 from __future__ import annotations
 
@@ -569,6 +576,14 @@ class RGPAdapter:
         use the settings as given.
     hyper_max_points : int
         Subsample the window to at most this many points (default 300).
+    average_window : float or None
+        If set, the filter sees one observation per block of this many
+        seconds: the mean of J_inst over the block at the mean commanded
+        (scaled) parameters of the block, taken at the block's end.  Set it
+        to a whole number of laps of a periodic index (the lap-averaged
+        index of section 2.5.2): the within-lap variation then cancels and
+        noise_var, tau (and the hyper_window fit) describe the scatter of
+        the block means, not of J_inst.  Default None: every sample.
     jitter : float
         Relative jitter on K(X,X) (default 1e-8).
     memory_limit : float
@@ -595,8 +610,8 @@ class RGPAdapter:
     def __init__(self, names, lower, upper, sense="min", dt=0.025, *, points_per_dim=21, length_scale=0.2,
                  signal_var=1.0, noise_var=0.01, tau=1.0, prior_mean=None, white_noise=False, K_sel=5.0,
                  max_rate=0.05, select_every=1.0, k_conf=1.96, eps_R=0.01, flatness_scale=None, min_time=None,
-                 n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, jitter=1e-8,
-                 memory_limit=DEFAULT_MEMORY_LIMIT):
+                 n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, average_window=None,
+                 jitter=1e-8, memory_limit=DEFAULT_MEMORY_LIMIT):
         self.space = ParameterSpace(names, lower, upper)
         self.names = self.space.names
         d = self.space.d
@@ -630,6 +645,7 @@ class RGPAdapter:
         if isinstance(hyper_max_points, bool) or int(hyper_max_points) != hyper_max_points or hyper_max_points < 10:
             raise ValueError(f"hyper_max_points: expected an integer >= 10, got {hyper_max_points!r}")
         self.hyper_max_points = int(hyper_max_points)
+        self.average_window = None if average_window is None else check_positive("average_window", average_window)
         self.jitter = check_positive("jitter", jitter)
         self.X = regular_grid(self.points_per_dim, d)
         self.filter = None
@@ -695,6 +711,9 @@ class RGPAdapter:
         self.t_converged = None
         self.hyper = None  # fitted hyperparameters, if hyper_window
         self._window = [] if self.hyper_window is not None else None
+        self._t_block_end = None
+        self._block = None  # [t_start, n, sum of u, sum of J] of the open average_window block
+        self.n_observations = 0  # observations the filter has seen (blocks, with average_window)
         self._moments = None
         self._rng = np.random.default_rng(self.seed)
 
@@ -746,9 +765,14 @@ class RGPAdapter:
         u = self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True))
         if self.t_first is None:
             self.t_first = t
-            if self.prior_mean is None:
-                self.filter.set_prior_mean(J)
         self.t_last = t
+        if self.average_window is not None:
+            u, J = self._average(t, u, J)
+            if u is None:
+                return
+        if self.n_observations == 0 and self.prior_mean is None:
+            self.filter.set_prior_mean(J)
+        self.n_observations += 1
         self._moments = None
         self.filter.update(u, J, t)
         if self._window is not None:
@@ -758,6 +782,26 @@ class RGPAdapter:
         if self._window is None:  # reduce and test convergence only with the final hyperparameters
             self._reduce()
             self._check_convergence(t)
+
+    def _average(self, t, u, J):
+        """Add a sample to the open average_window block; (mean u, mean J)
+        when the block is complete, else (None, None).  A sample at t stands
+        for the interval before it, so a block opens at the end of the
+        previous one (the first at t_first - dt) and closes with the first
+        sample at or after average_window later: blocks of an index sampled
+        every dt hold average_window / dt samples each."""
+        if self._block is None:
+            start = self.t_first - self.dt if self._t_block_end is None else self._t_block_end
+            self._block = [start, 0, np.zeros_like(u), 0.0]
+        blk = self._block
+        blk[1] += 1
+        blk[2] += u
+        blk[3] += J
+        if t - blk[0] < self.average_window - 1e-9 * max(1.0, abs(t)):
+            return None, None
+        self._block = None
+        self._t_block_end = t
+        return blk[2] / blk[1], blk[3] / blk[1]
 
     def _fit_hyperparameters(self):
         ts = np.array([w[0] for w in self._window])
