@@ -49,6 +49,19 @@ def _task(item):
     return run_episode_on(fmu, config)
 
 
+def _as_result(result):
+    """An executor's TaskFailure (the episode raised, or its worker process
+    died) as a failed EpisodeResult, so that the sweep goes on."""
+    from .episode import EpisodeResult
+    from .executors import TaskFailure
+
+    if isinstance(result, TaskFailure):
+        log.warning("episode %s: %s", result.kind, result.message)
+        return EpisodeResult(status=result.kind, J=None, power_factor_mean=None, simulated_seconds=0.0,
+                             wall_seconds=0.0, reason=result.message)
+    return result
+
+
 def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, progress=None):
     """Runs the grid; returns a list of (point dict, EpisodeResult) in grid order.
     Every point's scenario is validated before the first episode starts."""
@@ -66,7 +79,7 @@ def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, pro
     results = [None] * len(items)
     executor = executor or SerialExecutor()
     for done, (i, result) in enumerate(executor.map(_task, items), 1):
-        results[i] = result
+        results[i] = result = _as_result(result)
         if progress:
             progress(done, len(items), points[i], result)
     return list(zip(points, results))
@@ -76,11 +89,11 @@ def write_csv(path, rows):
     names = list(rows[0][0])
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(names + ["status", "J", "power_factor_mean", "reason"])
+        w.writerow(names + ["status", "J", "power_factor_mean", "simulated_seconds", "reason"])
         for point, r in rows:
             w.writerow([point[n] for n in names] + [r.status, "" if r.J is None else r.J,
                                                     "" if r.power_factor_mean is None else r.power_factor_mean,
-                                                    r.reason])
+                                                    r.simulated_seconds, r.reason])
 
 
 def reduce_best(rows, axis, sense):
