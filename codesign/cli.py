@@ -91,6 +91,7 @@ def cmd_adapt(args):
     """Adaptive episodes from several initial conditions (Table 7)."""
     from dataclasses import replace
 
+    from .episode import episode_outcome
     from .executors import LocalExecutor, SerialExecutor
     from .flight.parameters import CONTROLLER_PARAMETERS
     from .scenario import ScenarioError
@@ -123,7 +124,7 @@ def cmd_adapt(args):
     results = [None] * len(items)
     try:
         for i, result in executor.map(_adapt_task, items):
-            results[i] = result
+            results[i] = episode_outcome(result)
     finally:
         executor.close()
     names = list(spec.names)
@@ -260,7 +261,7 @@ def _run_study(args, store, scenario):
         print("\nbest design: " + ", ".join(f"{n} = {v:.5g}" for n, v in values.items())
               + (f"; J = {objective:.6g}" if objective is not None else ""))
     e = result["episodes"]
-    print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['crashed']} crashed), "
+    print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['error'] + e['crashed']} crashed), "
           f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.path}")
     if study.status != "done":
         print(f"codesign {args.command}: study stopped: {study.reason}", file=sys.stderr)

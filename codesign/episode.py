@@ -14,8 +14,8 @@ import numpy as np
 from .errors import SimulationError
 from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
 
-__all__ = ["AdapterSpec", "EpisodeConfig", "EpisodeResult", "run_episode", "run_episode_on", "plant_outputs", "BAT_INPUTS",
-           "TRACE_OUTPUTS"]
+__all__ = ["AdapterSpec", "EpisodeConfig", "EpisodeResult", "episode_outcome", "run_episode", "run_episode_on",
+           "plant_outputs", "BAT_INPUTS", "TRACE_OUTPUTS"]
 
 log = logging.getLogger(__name__)
 
@@ -121,6 +121,17 @@ class EpisodeResult:
                 "reason": self.reason, "failure_time": self.failure_time,
                 "convergence_time": self.convergence_time, "optimum_variance": self.optimum_variance,
                 "reduced_fraction": self.reduced_fraction, **self.adapter_report}
+
+
+def episode_outcome(outcome) -> EpisodeResult:
+    """An executor's result as an EpisodeResult: a TaskFailure (the episode
+    raised, or its worker process died) becomes a result with status
+    "error" or "crashed" and the failure's message as its reason."""
+    if isinstance(outcome, EpisodeResult):
+        return outcome
+    log.warning("episode %s: %s", outcome.kind, outcome.message)
+    return EpisodeResult(status=outcome.kind, J=None, power_factor_mean=None, simulated_seconds=0.0,
+                         wall_seconds=0.0, reason=outcome.message)
 
 
 def plant_outputs(extra=()):

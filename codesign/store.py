@@ -31,7 +31,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     iteration INTEGER NOT NULL,      -- outer iteration (-1 after the last)
     slot INTEGER NOT NULL,           -- index in the batch or comparison
     design TEXT NOT NULL,            -- JSON SI design vector
-    status TEXT NOT NULL,            -- 'ok', 'failed' (the plant) or 'crashed' (the worker)
+    status TEXT NOT NULL,            -- 'ok', 'failed' (the plant), 'error' (the episode raised), 'crashed' (its worker died)
     J REAL,
     optimum_variance REAL,           -- eq 90, of J_inst
     controller TEXT NOT NULL,        -- JSON converged controller parameters, SI
@@ -134,7 +134,8 @@ class Store:
                  r.optimum_variance, json.dumps(r.controller), r.convergence_time, r.reason, r.seed,
                  r.simulated_seconds, r.wall_seconds, json.dumps(r.summary), time.time()))
 
-    def episodes(self, role=None, iteration=None) -> list[EpisodeRecord]:
+    def episodes(self, role=None, iteration=None, by_finish=False) -> list[EpisodeRecord]:
+        """Stored episodes, by (iteration, role, slot) or in the order they finished."""
         query, args = "SELECT * FROM episodes", []
         clauses = []
         if role is not None:
@@ -145,7 +146,7 @@ class Store:
             args.append(iteration)
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
-        query += " ORDER BY iteration, role, slot"
+        query += " ORDER BY finished_at" if by_finish else " ORDER BY iteration, role, slot"
         out = []
         for row in self._db.execute(query, args):
             (role_, it, slot, design, status, J, var, controller, t_c, reason, seed, sim, wall, summary, _) = row
@@ -168,6 +169,6 @@ class Store:
                                 "FROM episodes GROUP BY status").fetchall()
         counts = {status: n for status, n, _, _ in rows}
         return {"episodes": sum(counts.values()), "ok": counts.get("ok", 0), "failed": counts.get("failed", 0),
-                "crashed": counts.get("crashed", 0),
+                "error": counts.get("error", 0), "crashed": counts.get("crashed", 0),
                 "simulated_seconds": float(sum(s or 0.0 for _, _, s, _ in rows)),
                 "episode_wall_seconds": float(sum(w or 0.0 for _, _, _, w in rows))}

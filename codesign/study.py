@@ -29,9 +29,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import __version__
-from .episode import EpisodeResult, run_episode_on
+from .episode import episode_outcome, run_episode_on
 from .errors import CodesignError
-from .executors import TaskFailure
 from .scenario import Scenario, load_scenario
 from .store import EpisodeRecord, Store, StoreError
 
@@ -150,10 +149,7 @@ def _adapter_settings(kind):
 
 
 def _record(role, iteration, slot, point, seed, outcome) -> EpisodeRecord:
-    if isinstance(outcome, TaskFailure):
-        return EpisodeRecord(role, iteration, slot, list(point), "crashed", None, reason=f"{outcome.kind}: "
-                             f"{outcome.message}", seed=seed)
-    r: EpisodeResult = outcome
+    r = episode_outcome(outcome)
     return EpisodeRecord(role, iteration, slot, list(point), r.status, r.J, r.optimum_variance, dict(r.controller),
                          r.convergence_time, r.reason, seed, r.simulated_seconds, r.wall_seconds, r.summary())
 
@@ -360,7 +356,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds):
            "seed": scenario.outer.seed, "design_variables": {
                n: {"kind": k, "lower": lo / u[1], "upper": hi / u[1], "unit": u[0]}
                for n, k, lo, hi, u in zip(space.names, space.kinds, space.lower, space.upper, space.units)},
-           "iterations": rows, "episodes": {k: totals[k] for k in ("episodes", "ok", "failed", "crashed")},
+           "iterations": rows, "episodes": {k: totals[k] for k in ("episodes", "ok", "failed", "error", "crashed")},
            "simulated_seconds": totals["simulated_seconds"], "episode_wall_seconds": totals["episode_wall_seconds"],
            "wall_seconds_this_run": wall_seconds, "codesign_version": __version__,
            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

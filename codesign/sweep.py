@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .episode import run_episode_on
+from .episode import episode_outcome, run_episode_on
 from .scenario import ScenarioError, load_scenario
 
 __all__ = ["GridAxis", "parse_axis", "run_sweep", "format_table"]
@@ -49,19 +49,6 @@ def _task(item):
     return run_episode_on(fmu, config)
 
 
-def _as_result(result):
-    """An executor's TaskFailure (the episode raised, or its worker process
-    died) as a failed EpisodeResult, so that the sweep goes on."""
-    from .episode import EpisodeResult
-    from .executors import TaskFailure
-
-    if isinstance(result, TaskFailure):
-        log.warning("episode %s: %s", result.kind, result.message)
-        return EpisodeResult(status=result.kind, J=None, power_factor_mean=None, simulated_seconds=0.0,
-                             wall_seconds=0.0, reason=result.message)
-    return result
-
-
 def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, progress=None):
     """Runs the grid; returns a list of (point dict, EpisodeResult) in grid order.
     Every point's scenario is validated before the first episode starts."""
@@ -79,7 +66,7 @@ def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, pro
     results = [None] * len(items)
     executor = executor or SerialExecutor()
     for done, (i, result) in enumerate(executor.map(_task, items), 1):
-        results[i] = result = _as_result(result)
+        results[i] = result = episode_outcome(result)
         if progress:
             progress(done, len(items), points[i], result)
     return list(zip(points, results))
