@@ -1,0 +1,532 @@
+"""The two outer-loop strategies of chapter 3 as ask/tell objects.
+
+- :class:`GPBatchBO` (section 3.2, Fig 11): a GP response surface (eqs 40-43,
+  per-episode noise variance of eq 90), a batch by local penalisation
+  (eqs 44-46), reduction by confidence bounds (eqs 47-49).
+- :class:`GOptimalDoE` (section 3.1, Fig 10): a G-optimal batch for a
+  quadratic model (eqs 30-31), a distance-weighted response surface fitted on
+  training points with K_r tuned on validation points (eqs 32-34), reduction
+  by a z-test (eq 35).
+
+Both share one cycle, driven by the study::
+
+    X = strategy.propose(n, rng)          # pure: no state changes
+    ... run the episodes ...
+    strategy.tell(X_ok, J_ok, var_ok)     # successful episodes (any order, any number of calls)
+    strategy.exclude(X_failed)            # failed designs: never proposed again, never modelled
+    summary = strategy.update(rng)        # refit, shrink candidates.mask, perceived optimum
+
+Decisions depend only on the calls made and the generators passed, so a study
+resumed by replaying tell / exclude / update with
+``rng = np.random.default_rng([seed, iteration])`` reaches bit-identical
+decisions.  The data are put in a canonical order (sorted by design, then
+value) before every fit, so the order in which results arrive does not
+matter either.
+"""
+from __future__ import annotations
+
+import abc
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .batch_bo import ACQUISITIONS, local_penalisation_batch, maximin_batch
+from .gdoe import DistanceWeightedRegression, g_optimal_batch, z_test_mask
+from .gp import NOISE_MODES, GaussianProcess
+from .reduction import confidence_mask, flatness_percent, perceived_optimum
+from .space import CandidateSet
+
+__all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy"]
+
+log = logging.getLogger(__name__)
+
+# Told points may sit this far outside the bounds (unit-cube units) from rounding in a round trip.
+_BOUND_TOL = 1e-9
+
+
+@dataclass
+class IterationSummary:
+    """What one update() decided, for the store and the reports.
+
+    Attributes
+    ----------
+    best_point : dict
+        Perceived optimum p*, {name: SI value}.
+    best_index : int
+        Its index in the candidate set.
+    predicted_J : float
+        Response-surface mean at p*.
+    predicted_sd : float
+        Its standard deviation: the GP posterior sd (sqrt of eq 43), or S
+        (eq 34) for the G-optimal strategy.
+    reduced_percent : float
+        Percent of the candidates rejected so far (cumulative).
+    flatness_percent : float
+        100 (max - min) / |best| of the mean over the reduced space.
+    model : dict
+        The fitted model for the record (GP hyperparameters, or K_r and S).
+    iteration : int
+        0 for the first update.
+    n_successful : int
+        Successful episodes the model was fitted on.
+    n_remaining : int
+        Candidates still in the reduced space.
+    """
+
+    best_point: dict
+    best_index: int
+    predicted_J: float
+    predicted_sd: float
+    reduced_percent: float
+    flatness_percent: float
+    model: dict = field(default_factory=dict)
+    iteration: int = 0
+    n_successful: int = 0
+    n_remaining: int = 0
+
+    def to_dict(self) -> dict:
+        """A JSON-ready copy."""
+        return dataclasses.asdict(self)
+
+
+# ---------------------------------------------------------------------- setting checks
+def _number(name, value, minimum=0.0, strict=False, maximum=None):
+    if isinstance(value, bool):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(v) or v < minimum or (strict and v == minimum) or (maximum is not None and v >= maximum):
+        rel = ">" if strict else ">="
+        upper = f" and < {maximum:g}" if maximum is not None else ""
+        raise ValueError(f"{name}: expected a finite number {rel} {minimum:g}{upper}, got {value!r}")
+    return v
+
+
+def _integer(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _choice(name, value, options):
+    if value not in options:
+        raise ValueError(f"{name}: expected one of {', '.join(options)}, got {value!r}")
+    return value
+
+
+def _positive_interval(name, value):
+    try:
+        lo, hi = (float(b) for b in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
+    if not (0.0 < lo < hi < math.inf):
+        raise ValueError(f"{name}: expected 0 < low < high (finite), got {value!r}")
+    return (lo, hi)
+
+
+def _flag(name, value):
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected true or false, got {value!r}")
+    return bool(value)
+
+
+class _OuterStrategy(abc.ABC):
+    """Data bookkeeping and the propose / tell / exclude / update cycle shared by both strategies."""
+
+    #: name -> (default, description); subclasses fill it.
+    SETTINGS: dict = {}
+    _CHECKS: dict = {}
+
+    def __init__(self, candidates: CandidateSet, sense: str, **settings):
+        if not isinstance(candidates, CandidateSet):
+            raise ValueError(f"candidates: expected a CandidateSet, got {type(candidates).__name__}")
+        if sense not in ("min", "max"):
+            raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
+        unknown = [k for k in settings if k not in self.SETTINGS]
+        if unknown:
+            raise ValueError(f"{unknown[0]}: not a setting of {type(self).__name__}; "
+                             f"known settings: {', '.join(self.SETTINGS)}")
+        resolved = {name: default for name, (default, _) in self.SETTINGS.items()}
+        resolved.update(settings)
+        self.settings = {name: self._CHECKS[name](name, value) for name, value in resolved.items()}
+        self.candidates = candidates
+        self.sense = sense
+        d = candidates.d
+        self._X = np.zeros((0, d))  # successful designs, unit cube
+        self._y = np.zeros(0)
+        self._noise = np.zeros(0)  # per-point variance, NaN where none was given
+        self._excluded = np.zeros(candidates.size, dtype=bool)
+        self.iteration = 0
+        self.history: list[IterationSummary] = []  # append-only, one record per update
+
+    # ------------------------------------------------------------------ data in
+    def _unit_points(self, X, label):
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 1 and X.size == self.candidates.d:
+            X = X[None, :]
+        if X.ndim != 2 or X.shape[1] != self.candidates.d:
+            raise ValueError(f"{label}: expected shape (n, {self.candidates.d}) "
+                             f"({', '.join(self.candidates.names)}), got {X.shape}")
+        U = self.candidates.to_unit(X) if X.shape[0] else np.zeros((0, self.candidates.d))
+        outside = np.flatnonzero(np.any((U < -_BOUND_TOL) | (U > 1 + _BOUND_TOL), axis=1))
+        if outside.size:
+            raise ValueError(f"{label}: point {X[outside[0]].tolist()} lies outside the bounds "
+                             f"{self.candidates.lower.tolist()} .. {self.candidates.upper.tolist()}")
+        return np.clip(U, 0.0, 1.0)
+
+    def tell(self, X, y, noise_var=None) -> None:
+        """Add successful episodes (cumulative).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+            Plant designs, SI.
+        y : array_like, shape (n,)
+            Their performance index J in the natural sense (the one that
+            ``sense`` minimises or maximises).
+        noise_var : float or array_like, shape (n,), optional
+            Variance of each J in y's units squared (eq 90, the inner loop's
+            optimum_variance() scaled to J); None when unknown.
+        """
+        U = self._unit_points(X, "X")
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if y.size != U.shape[0]:
+            raise ValueError(f"y: expected {U.shape[0]} values, got {y.size}")
+        if not np.all(np.isfinite(y)):
+            raise ValueError("y: values must be finite; report a failed episode with exclude(), not tell()")
+        if noise_var is None:
+            nv = np.full(y.size, np.nan)
+        else:
+            nv = np.broadcast_to(np.asarray(noise_var, dtype=float), (y.size,)).copy()
+            if not np.all(np.isfinite(nv)) or np.any(nv < 0):
+                raise ValueError("noise_var: expected finite values >= 0")
+        self._X = np.vstack([self._X, U])
+        self._y = np.concatenate([self._y, y])
+        self._noise = np.concatenate([self._noise, nv])
+        self._told(y.size)
+
+    def _told(self, n_new):
+        """Hook for subclasses that track the points told since the last update."""
+
+    def exclude(self, X) -> None:
+        """Mark failed designs (SI, shape (n, d)): their nearest candidates are never proposed again."""
+        U = self._unit_points(X, "X")
+        if U.shape[0]:
+            self._excluded[self.candidates.nearest(self.candidates.from_unit(U))] = True
+
+    @property
+    def excluded(self) -> np.ndarray:
+        """Bool mask over the candidates of failed designs (a copy)."""
+        return self._excluded.copy()
+
+    @property
+    def n_successful(self) -> int:
+        return int(self._y.size)
+
+    def _canonical(self, rows=None):
+        """Indices of the data (or of ``rows``) sorted by design, then value, then variance."""
+        rows = np.arange(self._y.size) if rows is None else np.asarray(rows)
+        X, y, nv = self._X[rows], self._y[rows], np.nan_to_num(self._noise[rows], nan=-1.0)
+        keys = [nv, y] + [X[:, k] for k in reversed(range(X.shape[1]))]
+        return rows[np.lexsort(keys)]
+
+    # ------------------------------------------------------------------ ask
+    def _available(self) -> np.ndarray:
+        return np.flatnonzero(self.candidates.mask & ~self._excluded)
+
+    def propose(self, n, rng) -> np.ndarray:
+        """The next batch: n distinct candidates of the reduced space, none excluded.
+
+        Pure: the strategy's state does not change (only ``rng`` advances).
+
+        Parameters
+        ----------
+        n : int
+            Batch size; fewer rows come back only when fewer candidates remain.
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        ndarray, shape (k, d)
+            Plant designs, SI.
+        """
+        n = _integer("n", n, 1)
+        available = self._available()
+        if available.size == 0:
+            log.warning("propose: no candidate left in the reduced space outside the failed designs")
+            return np.zeros((0, self.candidates.d))
+        chosen = available[self._propose_indices(available, n, rng)]
+        return np.array(self.candidates.points[chosen])
+
+    # ------------------------------------------------------------------ update
+    def update(self, rng) -> IterationSummary:
+        """Refit the response surface, shrink candidates.mask, find the perceived optimum.
+
+        Raises
+        ------
+        ValueError
+            When no successful episode has been told.
+        """
+        if self._y.size == 0:
+            raise ValueError("update: no successful episodes to fit the response surface on "
+                             "(every episode so far failed, or none was told)")
+        mean, var, model, keep_rule = self._fit(rng)
+        cs = self.candidates
+        pool = cs.mask & ~self._excluded
+        optimum = perceived_optimum(mean, pool if pool.any() else cs.mask, self.sense)
+        cs.mask = keep_rule(mean, var, cs.mask, optimum)
+        summary = IterationSummary(
+            best_point=cs.as_dict(cs.points[optimum]),
+            best_index=int(optimum),
+            predicted_J=float(mean[optimum]),
+            predicted_sd=float(math.sqrt(max(var[optimum], 0.0))),
+            reduced_percent=cs.reduced_percent(),
+            flatness_percent=flatness_percent(mean, cs.mask, self.sense),
+            model=model,
+            iteration=self.iteration,
+            n_successful=self.n_successful,
+            n_remaining=int(cs.mask.sum()),
+        )
+        self.history.append(summary)
+        self.iteration += 1
+        log.info("outer iteration %d: best %s, J = %.6g +- %.3g, reduced %.1f %%", summary.iteration,
+                 summary.best_point, summary.predicted_J, summary.predicted_sd, summary.reduced_percent)
+        return summary
+
+    @abc.abstractmethod
+    def predict(self, X):
+        """Response-surface mean and variance at SI designs X (n, d), for reports and figures."""
+
+    @abc.abstractmethod
+    def _propose_indices(self, available, n, rng):
+        """Indices into ``available`` (candidate indices) of the batch."""
+
+    @abc.abstractmethod
+    def _fit(self, rng):
+        """(mean, var over all candidates, model record, keep(mean, var, mask, optimum) -> new mask)."""
+
+
+class GPBatchBO(_OuterStrategy):
+    """GP-based outer loop (section 3.2, Fig 11).
+
+    update(): a :class:`GaussianProcess` on all successful episodes (eqs
+    40-43, per-episode variance on the diagonal as in eq 90), then the
+    confidence-bound reduction of eqs 47-49.  propose(): local penalisation
+    (eqs 44-46) over the reduced space with M the best J observed; before
+    the first update, a greedy maximin batch (deterministic).
+
+    Parameters
+    ----------
+    candidates : CandidateSet
+        The plant design space; update() shrinks its mask.
+    sense : {"min", "max"}
+    **settings
+        See :attr:`SETTINGS`.
+    """
+
+    SETTINGS = {
+        "acquisition": ("variance", "acquisition of eq 44: 'variance' (the dissertation, g = identity), "
+                                    "'ei' or 'ucb' (g = softplus)"),
+        "beta": (2.0, "standard-deviation multiplier of 'ucb'"),
+        "k_conf": (1.96, "confidence multiplier of eqs 47-48 (1.96: 95 %)"),
+        "noise": ("given+fitted", "GP noise: 'given' (episode variances only), 'given+fitted' "
+                                  "(plus a fitted floor), 'fitted' (one homoscedastic variance)"),
+        "restarts": (5, "random restarts of the marginal-likelihood fit"),
+        "lengthscale_bounds": ((0.02, 10.0), "bounds of each GP length scale, unit-cube units"),
+        "min_distance": (1e-9, "no two batch points closer than this, unit-cube units"),
+    }
+    _CHECKS = {
+        "acquisition": lambda n, v: _choice(n, v, ACQUISITIONS),
+        "beta": lambda n, v: _number(n, v),
+        "k_conf": lambda n, v: _number(n, v),
+        "noise": lambda n, v: _choice(n, v, NOISE_MODES),
+        "restarts": lambda n, v: _integer(n, v, 0),
+        "lengthscale_bounds": _positive_interval,
+        "min_distance": lambda n, v: _number(n, v),
+    }
+
+    def __init__(self, candidates: CandidateSet, sense: str, **settings):
+        super().__init__(candidates, sense, **settings)
+        self.gp_ = None
+        self.best_observed_ = None
+
+    def _propose_indices(self, available, n, rng):
+        U = self.candidates.unit[available]
+        if self.gp_ is None:
+            return maximin_batch(U, n, existing_unit=self._X)
+        s = self.settings
+        return local_penalisation_batch(self.gp_, U, n, self.sense, self.best_observed_,
+                                        acquisition=s["acquisition"], beta=s["beta"], rng=rng,
+                                        min_distance=s["min_distance"])
+
+    def _fit(self, rng):
+        s = self.settings
+        order = self._canonical()
+        X, y, nv = self._X[order], self._y[order], self._noise[order]
+        if s["noise"] == "given":
+            if np.any(np.isnan(nv)):
+                raise ValueError("noise: 'given' needs noise_var for every successful episode; "
+                                 "use 'given+fitted' or 'fitted' when some are unknown")
+            noise_var = nv
+        elif s["noise"] == "given+fitted":
+            noise_var = np.nan_to_num(nv, nan=0.0)
+        else:
+            noise_var = None
+        gp = GaussianProcess(noise=s["noise"], restarts=s["restarts"],
+                             lengthscale_bounds=s["lengthscale_bounds"]).fit(X, y, noise_var, rng)
+        self.gp_ = gp
+        self.best_observed_ = float(y.min() if self.sense == "min" else y.max())
+        mean, var = gp.predict(self.candidates.unit)
+
+        def keep(mean, var, mask, optimum):
+            return confidence_mask(mean, var, mask, self.sense, s["k_conf"], optimum=optimum)  # eqs 47-49
+
+        model = dict(gp.hyperparameters, best_observed=self.best_observed_)
+        return mean, var, model, keep
+
+    def predict(self, X):
+        """GP posterior mean and variance of J (eqs 42-43) at SI designs X (n, d)."""
+        if self.gp_ is None:
+            raise RuntimeError("predict: call update() first")
+        return self.gp_.predict(self.candidates.to_unit(X))
+
+
+class GOptimalDoE(_OuterStrategy):
+    """Optimal-DoE outer loop (section 3.1, Fig 10).
+
+    propose(): a G-optimal batch for a full quadratic model over the
+    reduced space (eqs 30-31), augmenting the successful points already in
+    it.  update(): the episodes told since the last update are split into
+    training and validation points (rng, after a canonical sort); the
+    distance-weighted surface of eqs 32-33 uses all training points so far,
+    K_r minimises the validation RMS S (eq 34, golden section), and the
+    z-test of eq 35 shrinks the space once S rests on at least
+    ``min_validation`` residuals (validation points, or leave-one-out
+    residuals of the training points while no batch of 3 or more has given
+    validation points).
+
+    Parameters
+    ----------
+    candidates : CandidateSet
+    sense : {"min", "max"}
+    **settings
+        See :attr:`SETTINGS`.
+    """
+
+    SETTINGS = {
+        "validation_fraction": (0.25, "share of each batch held out for S (eq 34); at least one point "
+                                      "when the batch has 3 or more successful episodes"),
+        "z_threshold": (1.96, "z-test threshold of eq 35 (1.96: 95 %)"),
+        "K_r_bounds": ((1e-2, 1e4), "golden-section search interval of K_r (eq 33), 1 / unit-cube length^2"),
+        "augment": (True, "choose each batch to complement the successful points already in the reduced space"),
+        "exchange_starts": (3, "Fedorov exchange runs (one greedy start, the rest random)"),
+        "min_validation": (4, "the z-test rejects nothing until S rests on this many residuals: an RMS of "
+                              "fewer points is too uncertain for a 95 % test"),
+    }
+    _CHECKS = {
+        "validation_fraction": lambda n, v: _number(n, v, 0.0, strict=True, maximum=1.0),
+        "z_threshold": lambda n, v: _number(n, v),
+        "K_r_bounds": _positive_interval,
+        "augment": _flag,
+        "exchange_starts": lambda n, v: _integer(n, v, 1),
+        "min_validation": lambda n, v: _integer(n, v, 1),
+    }
+
+    _UNASSIGNED, _TRAIN, _VALIDATION = -1, 0, 1
+
+    def __init__(self, candidates: CandidateSet, sense: str, **settings):
+        super().__init__(candidates, sense, **settings)
+        self._role = np.zeros(0, dtype=int)
+        self.dwr_ = None
+
+    def _told(self, n_new):
+        self._role = np.concatenate([self._role, np.full(n_new, self._UNASSIGNED)])
+
+    def _propose_indices(self, available, n, rng):
+        existing = None
+        if self.settings["augment"] and self._y.size:
+            cs = self.candidates
+            order = self._canonical()
+            inside = cs.mask[cs.nearest(cs.from_unit(self._X[order]))]
+            existing = self._X[order[inside]]
+        # G-optimal designs do not repeat points (section 3.1.1): leave out the designs already run
+        # while enough others remain
+        if self._y.size:
+            run = np.zeros(self.candidates.size, dtype=bool)
+            run[self.candidates.nearest(self.candidates.from_unit(self._X))] = True
+            fresh = np.flatnonzero(~run[available])
+            if fresh.size >= n:
+                chosen = g_optimal_batch(self.candidates.unit[available[fresh]], n, rng, existing_unit=existing,
+                                         starts=self.settings["exchange_starts"])
+                return fresh[chosen]
+        return g_optimal_batch(self.candidates.unit[available], n, rng, existing_unit=existing,
+                               starts=self.settings["exchange_starts"])
+
+    def _assign_roles(self, rng):
+        new = self._canonical(np.flatnonzero(self._role == self._UNASSIGNED))
+        if new.size == 0:
+            return
+        n_val = 0
+        if new.size >= 3:
+            n_val = min(new.size - 1, max(1, int(round(self.settings["validation_fraction"] * new.size))))
+        role = np.full(new.size, self._TRAIN)
+        role[rng.permutation(new.size)[:n_val]] = self._VALIDATION
+        self._role[new] = role
+
+    def _fit(self, rng):
+        self._assign_roles(rng)
+        train = self._canonical(np.flatnonzero(self._role == self._TRAIN))
+        val = self._canonical(np.flatnonzero(self._role == self._VALIDATION))
+        dwr = DistanceWeightedRegression(K_r_bounds=self.settings["K_r_bounds"])
+        if val.size:
+            dwr.fit(self._X[train], self._y[train], self._X[val], self._y[val])  # eq 34 on validation points
+        else:
+            dwr.fit(self._X[train], self._y[train])  # leave-one-out S until a batch of 3 or more arrives
+        self.dwr_ = dwr
+        mean = dwr.predict(self.candidates.unit)
+        var = np.full(mean.size, dwr.S ** 2)
+        z = self.settings["z_threshold"]
+        n_residuals = val.size if val.size else (train.size if train.size > 1 else 0)
+        testing = n_residuals >= self.settings["min_validation"]
+
+        def keep(mean, var, mask, optimum):
+            if not testing:
+                return mask
+            return z_test_mask(mean, dwr.S, self.sense, z, mask=mask, optimum=optimum)  # eq 35
+
+        model = {"K_r": float(dwr.K_r), "S": float(dwr.S), "n_train": int(train.size),
+                 "n_validation": int(val.size), "S_kind": "validation" if val.size else "leave-one-out",
+                 "z_test": bool(testing)}
+        return mean, var, model, keep
+
+    def predict(self, X):
+        """Distance-weighted mean (eq 32) and S^2 (eq 34, the same everywhere) at SI designs X (n, d)."""
+        if self.dwr_ is None:
+            raise RuntimeError("predict: call update() first")
+        mean = self.dwr_.predict(self.candidates.to_unit(X))
+        return mean, np.full(mean.size, self.dwr_.S ** 2)
+
+
+#: Strategy names accepted by :func:`make_strategy`.
+STRATEGIES = {"gp_bo": GPBatchBO, "g_optimal": GOptimalDoE}
+
+
+def make_strategy(kind, candidates, sense, **settings):
+    """Build the outer strategy called ``kind`` (a key of :data:`STRATEGIES`).
+
+    Raises
+    ------
+    ValueError
+        Unknown kind or setting, or a setting out of range (the message
+        starts with the name).
+    """
+    try:
+        cls = STRATEGIES[kind]
+    except (KeyError, TypeError):
+        raise ValueError(f"kind: {kind!r} is not an outer strategy; expected one of {', '.join(STRATEGIES)}") from None
+    return cls(candidates, sense, **settings)
