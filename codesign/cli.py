@@ -8,6 +8,7 @@ import argparse
 import csv
 import json
 import logging
+import os
 import pathlib
 import sys
 
@@ -338,6 +339,10 @@ def build_parser():
 
 
 def main(argv=None):
+    # one BLAS thread: the work is many small matrices while worker processes fill the cores, where threaded
+    # OpenBLAS runs up to 10x slower (set before numpy loads)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")

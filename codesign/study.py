@@ -226,7 +226,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     result = _result(scenario, store, status, reason, rows, final, time.perf_counter() - wall_start)
     path = store.run_dir / "result.json"
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
     tmp.replace(path)
     store.set_meta(status=status, reason=reason)
     progress.finish()
@@ -389,6 +389,17 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds):
                                          {"duration": scenario.duration, "window": list(scenario.window)})
     out["best"] = best
     return out
+
+
+def _finite(value):
+    """JSON has no inf or NaN: they become null (an unbounded or unknown figure)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
 
 
 def _typed_plant(scenario, plant):
