@@ -19,6 +19,9 @@ out=docs/studies
 #     brute force: docs/calibration/target4_squarewave
 "$codesign" adapt scenarios/adapt_squarewave.toml --start a_sq=7,T_sq=5 --start a_sq=10,T_sq=8 \
     --start a_sq=10,T_sq=10 --out $out/c_squarewave_rgp
-# (d) Pareto fronts of extremum seeking against RGP-C (Fig 18)
+# (d) Pareto fronts of extremum seeking against RGP-C (Fig 18); brute force at the other two plants
+#     (x_cm = 0.48 is (a)'s sweep)
 "$(dirname "$codesign")/python" bench/pareto.py --out $out/d_pareto
+"$codesign" sweep scenarios/stationary.toml -q --set x_cm=0.44 --grid theta_sp=0:20:21 --out $out/d_sweep_x044
+"$codesign" sweep scenarios/stationary.toml -q --set x_cm=0.52 --grid theta_sp=0:20:21 --out $out/d_sweep_x052
 "$(dirname "$codesign")/python" bench/fill_report.py bench/studies_template.md docs/studies.md
