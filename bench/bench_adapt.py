@@ -20,21 +20,23 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=600.0)
     args = parser.parse_args(argv)
     rows = []
-    for label, scenario, extra in (
-            ("fixed controller (crosswind.toml)", "crosswind.toml", ["window_start=30"]),
-            ("RGP-C on (adapt_crosswind.toml, 15 x 15 basis)", "adapt_crosswind.toml", [])):
+    for label, scenario, extra, settings in (
+            ("fixed controller (crosswind.toml)", "crosswind.toml", ["window_start=30"], {}),
+            ("RGP-C, an update per sample (15 x 15 basis)", "adapt_crosswind.toml", [], {"average_window": None}),
+            ("RGP-C, lap means (adapt_crosswind.toml)", "adapt_crosswind.toml", [], {})):
         sc = load_scenario(ROOT / "scenarios" / scenario, assignments=[f"duration={args.seconds}", *extra])
         config = sc.episode_config()
         if config.adapter is not None:  # never converge: time the whole span with adaptation on
-            config.adapter.settings = {**config.adapter.settings, "eps_R": 1e-9}
+            config.adapter.settings = {**config.adapter.settings, "eps_R": 1e-9, **settings}
             config.adapter.eval_seconds = 1.0
         result = run_episode_on(sc.fmu_path(), config)
         rows.append((label, result.simulated_seconds, result.wall_seconds))
     print(f"{'episode':<50}{'simulated s':>12}{'wall s':>9}{'sim s / wall s':>16}")
     for label, sim, wall in rows:
         print(f"{label:<50}{sim:>12.0f}{wall:>9.2f}{sim / wall:>16.1f}")
-    print(f"adaptation costs {rows[1][2] / rows[1][1] / (rows[0][2] / rows[0][1]):.2f} x the fixed episode's wall time "
-          "per simulated second")
+    base = rows[0][2] / rows[0][1]
+    for label, sim, wall in rows[1:]:
+        print(f"{label}: {wall / sim / base:.2f} x the fixed episode's wall time per simulated second")
     return 0
 
 
