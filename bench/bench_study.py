@@ -13,9 +13,9 @@ in one run:
    against the grid's (at most one fifth), and the Table 16 comparison.
 
 The grid comes from bench/squarewave_grid.sh (cached in
-bench/ground_truth/squarewave_grid/sweep.csv).
+bench/ground_truth/squarewave_grid*/sweep.csv).
 
-    .venv/bin/python bench/bench_study.py [--out runs/bench_study] [--workers 1,2]
+    .venv/bin/python bench/bench_study.py [--out runs/bench_study] [--workers 1,2] [--report docs/nested_study.md]
 """
 from __future__ import annotations
 
@@ -36,11 +36,11 @@ from codesign.study import format_result  # noqa: E402
 
 NESTED = REPO / "scenarios" / "study_squarewave_gp_rgp.toml"
 SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
-GRID = REPO / "bench" / "ground_truth" / "squarewave_grid" / "sweep.csv"
+GRID = [REPO / "bench" / "ground_truth" / name / "sweep.csv" for name in ("squarewave_grid", "squarewave_grid_even")]
 
 
-def read_grid(path):
-    rows = list(csv.DictReader(open(path)))
+def read_grid(paths):
+    rows = [row for path in paths for row in csv.DictReader(open(path))]
     ok = [r for r in rows if r["status"] == "ok"]
     best = max(ok, key=lambda r: float(r["J"]))
     return {"episodes": len(rows), "failed": len(rows) - len(ok), "best_J": float(best["J"]),
@@ -72,45 +72,58 @@ def seconds_to_reach(out, target, sense="max"):
     return None, max((J for J, _ in rows if J is not None), default=None)
 
 
+LINES = []
+
+
+def say(text=""):
+    print(text, flush=True)
+    LINES.append(text)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/bench_study")
     parser.add_argument("--workers", default="1,2", help="comma-separated worker counts for the nested study")
+    parser.add_argument("--report", help="also write the output to this Markdown file")
     args = parser.parse_args()
     out = pathlib.Path(args.out)
     grid = read_grid(GRID)
-    print(f"grid: {grid['episodes']} episodes ({grid['failed']} failed), {grid['simulated_seconds']:.0f} s simulated; "
+    say(f"grid: {grid['episodes']} episodes ({grid['failed']} failed), {grid['simulated_seconds']:.0f} s simulated; "
           f"best J = {grid['best_J']:.4f} at {grid['best']}")
 
     walls, results = {}, {}
     for workers in [int(w) for w in args.workers.split(",")]:
         results[workers], walls[workers] = run_study(NESTED, out / f"nested_{workers}", workers)
         r = results[workers]
-        print(f"nested study, {workers} worker(s): {walls[workers]:.0f} s wall, {r['simulated_seconds']:.0f} s "
+        say(f"nested study, {workers} worker(s): {walls[workers]:.0f} s wall, {r['simulated_seconds']:.0f} s "
               f"simulated, {r['episodes']['episodes']} episodes")
     counts = sorted(walls)
     if len(counts) > 1:
         a, b = counts[0], counts[-1]
         same = results[a]["best"]["plant_si"] == results[b]["best"]["plant_si"]
-        print(f"wall time ratio {a} / {b} workers: {walls[a] / walls[b]:.2f} (same design: {same})")
+        say(f"wall time ratio {a} / {b} workers: {walls[a] / walls[b]:.2f} (same design: {same})")
     nested_dir = out / f"nested_{counts[-1]}"
     nested = results[counts[-1]]
     simultaneous, wall_sim = run_study(SIMULTANEOUS, out / "simultaneous", counts[-1])
-    print(f"simultaneous BO: {wall_sim:.0f} s wall, {simultaneous['simulated_seconds']:.0f} s simulated, "
+    say(f"simultaneous BO: {wall_sim:.0f} s wall, {simultaneous['simulated_seconds']:.0f} s simulated, "
           f"{simultaneous['episodes']['episodes']} episodes")
 
-    print("\n| method | simulated s to within 1 % of the grid optimum | best episode J |")
-    print("|---|---|---|")
+    say("\n| method | simulated s to within 1 % of the grid optimum | best episode J |")
+    say("|---|---|---|")
     for label, directory in (("nested (GP + RGP-C)", nested_dir), ("simultaneous BO", out / "simultaneous")):
         seconds, J = seconds_to_reach(directory, grid["best_J"])
-        print(f"| {label} | {'not reached' if seconds is None else f'{seconds:.0f}'} | {J:.4f} |")
+        say(f"| {label} | {'not reached' if seconds is None else f'{seconds:.0f}'} | {J:.4f} |")
 
     final = nested["best"]["objective"]
-    print(f"\nstudy's final design: J = {final:.4f}, {100 * (final / grid['best_J'] - 1):+.2f} % against the grid's "
+    say(f"\nstudy's final design: J = {final:.4f}, {100 * (final / grid['best_J'] - 1):+.2f} % against the grid's "
           f"best {grid['best_J']:.4f} (goal: within 2 %)")
-    print(f"study's simulated seconds: {nested['simulated_seconds']:.0f} = "
+    say(f"study's simulated seconds: {nested['simulated_seconds']:.0f} = "
           f"{nested['simulated_seconds'] / grid['simulated_seconds']:.3f} of the grid's (goal: at most 0.2)\n")
-    print(format_result(nested))
+    say(format_result(nested))
+    if args.report:
+        pathlib.Path(args.report).write_text("# The square-wave co-design study against its ground truth\n\n"
+                                             "Generated by `python bench/bench_study.py --report ...`.\n\n"
+                                             + "\n\n".join(LINES) + "\n")
 
 
 if __name__ == "__main__":

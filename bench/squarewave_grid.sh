@@ -2,14 +2,18 @@
 # Brute-force ground truth of the square-wave co-design study
 # (scenarios/study_squarewave_gp_rgp.toml, dissertation chapter 6): one
 # fixed-parameter episode per point of a grid over the plant (x_cm, net
-# buoyancy) and the controller (a_sq, T_sq), each as long as the study's own
-# fixed-parameter episodes (30 s warm-up, then the power factor of eq 24
-# over 120 s).  Results are cached in bench/ground_truth/squarewave_grid/.
+# buoyancy: 6 x 6) and the controller (a_sq: 5 values, T_sq: every second
+# from 3 to 15 s), each as long as the study's own fixed-parameter episodes
+# (30 s warm-up, then the power factor of eq 24 over 120 s).  Two sweeps
+# (odd and even periods) so that either can be rerun alone; results cached
+# in bench/ground_truth/.  2340 episodes, about 25 min on two cores.
 #   bash bench/squarewave_grid.sh [path/to/codesign] [workers]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 codesign=${1:-.venv/bin/codesign}
 workers=${2:-0}
+grid="--grid x_cm=0.44:0.54:6 --grid net_buoyancy=0.1:0.3:6 --grid a_sq=5:25:5"
 "$codesign" sweep scenarios/squarewave.toml -q --workers "$workers" --set duration=150 --set window_start=30 \
-    --grid x_cm=0.44:0.54:6 --grid net_buoyancy=0.1:0.3:6 --grid a_sq=5:25:5 --grid T_sq=3:15:7 \
-    --best-over T_sq --out bench/ground_truth/squarewave_grid
+    $grid --grid T_sq=3:15:7 --best-over T_sq --out bench/ground_truth/squarewave_grid
+"$codesign" sweep scenarios/squarewave.toml -q --workers "$workers" --set duration=150 --set window_start=30 \
+    $grid --grid T_sq=4:14:6 --best-over T_sq --out bench/ground_truth/squarewave_grid_even

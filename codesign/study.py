@@ -172,6 +172,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     strategy = make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
     episodes = _Episodes(scenario, store, executor, progress)
     wall_start = time.perf_counter()
+    wall_before = store.meta("wall_seconds", 0.0)  # of earlier runs of this study (resume)
     rows, status, reason = [], "done", ""
     progress.start(total=outer.iterations * outer.batch_size + _final_episodes(scenario),
                    done=len(store.episodes()))
@@ -209,6 +210,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
         if iteration + 1 in stored and stored[iteration + 1]["best_design"] != row["best_design"]:
             log.warning("iteration %d replayed to a different design than stored", iteration + 1)
         store.save_iteration(iteration + 1, row)
+        store.set_meta(wall_seconds=wall_before + time.perf_counter() - wall_start)
         rows.append(row)
         progress.iteration_done(row, _format_row(scenario, row))
         if summary.reduced_percent >= outer.stop_reduction:
@@ -223,7 +225,9 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     final = {}
     if status == "done" and summary is not None:
         final = _finish(scenario, store, episodes, strategy, summary, rows)
-    result = _result(scenario, store, status, reason, rows, final, time.perf_counter() - wall_start)
+    wall = time.perf_counter() - wall_start
+    store.set_meta(wall_seconds=wall_before + wall)
+    result = _result(scenario, store, status, reason, rows, final, wall_before + wall, wall)
     path = store.run_dir / "result.json"
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
@@ -346,7 +350,7 @@ def _mix_fixed_controller_cases(scenario, best, nominal):
             ("nominal plant, optimal controller", mix(nominal, best), {}), ("nominal system", nominal, {})]
 
 
-def _result(scenario, store, status, reason, rows, final, wall_seconds):
+def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_this_run):
     space = scenario.design
     totals = store.totals()
     out = {"status": status, "reason": reason, "name": scenario.name, "scenario": scenario.source,
@@ -358,7 +362,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds):
                for n, k, lo, hi, u in zip(space.names, space.kinds, space.lower, space.upper, space.units)},
            "iterations": rows, "episodes": {k: totals[k] for k in ("episodes", "ok", "failed", "error", "crashed")},
            "simulated_seconds": totals["simulated_seconds"], "episode_wall_seconds": totals["episode_wall_seconds"],
-           "wall_seconds_this_run": wall_seconds, "codesign_version": __version__,
+           "wall_seconds": wall_seconds, "wall_seconds_this_run": wall_this_run, "codesign_version": __version__,
            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     if not final:
         return out
