@@ -265,7 +265,8 @@ def _run_study(args, store, scenario):
     print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['error'] + e['crashed']} crashed), "
           f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.path}")
     if study.status != "done":
-        print(f"codesign {args.command}: study stopped: {study.reason}", file=sys.stderr)
+        what = "study stopped" if study.status == "stopped" else "design not confirmed"
+        print(f"codesign {args.command}: {what}: {study.reason}", file=sys.stderr)
         return 1
     return 0
 

@@ -61,6 +61,7 @@ class Scenario:
     design: object = None   # DesignSpace of the outer loop, or None
     outer: object = None    # OuterSpec, or None
     text: str = ""          # the scenario file as read (stored with a study)
+    overrides: dict = field(default_factory=dict)  # --mode and --set of load_scenario (stored with a study)
 
     @property
     def sense(self) -> str:
@@ -577,6 +578,7 @@ def load_scenario(path=None, mode=None, assignments=(), text=None) -> Scenario:
         builder.guard(_assign, builder, source, item)
     scenario = builder.build()
     scenario.text = text or ""
+    scenario.overrides = {"mode": mode, "assignments": list(assignments)}
     return scenario
 
 

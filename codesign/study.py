@@ -47,7 +47,7 @@ class StudyError(CodesignError, RuntimeError):
 
 @dataclass
 class StudyResult:
-    status: str      # "done" or "stopped"
+    status: str      # "done", "stopped" or "unconfirmed" (the confirmation episode failed)
     reason: str
     result: dict     # the content of result.json
     path: pathlib.Path
@@ -69,7 +69,11 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
     if seed is not None:
         scenario.outer.seed = int(seed)
     store = Store(run_dir, create=True)
-    store.set_meta(scenario_text=scenario.text, scenario_source=scenario.source, fmu=str(scenario.fmu),
+    source = pathlib.Path(scenario.source)
+    fmu = scenario.fmu if scenario.fmu.startswith("bundled:") else str(pathlib.Path(scenario.fmu).resolve())
+    # absolute paths: a resume may run from another directory
+    store.set_meta(scenario_text=scenario.text, scenario_source=str(source.resolve()) if source.is_file() else
+                   scenario.source, overrides=scenario.overrides, fmu=fmu,
                    fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
                    codesign_version=__version__, started=time.time())
     return store
@@ -78,7 +82,9 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
 def resume_study(run_dir):
     """Opens a stopped study: (store, scenario as it was run)."""
     store = Store(run_dir)
-    scenario = load_scenario(store.meta("scenario_source"), text=store.meta("scenario_text"))
+    overrides = store.meta("overrides", {})
+    scenario = load_scenario(store.meta("scenario_source"), mode=overrides.get("mode"),
+                             assignments=overrides.get("assignments", ()), text=store.meta("scenario_text"))
     scenario.fmu = store.meta("fmu")
     scenario.outer.seed = store.meta("seed")
     digest = file_sha256(scenario.fmu_path())
@@ -228,6 +234,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     wall = time.perf_counter() - wall_start
     store.set_meta(wall_seconds=wall_before + wall)
     result = _result(scenario, store, status, reason, rows, final, wall_before + wall, wall)
+    status, reason = result["status"], result["reason"]
     path = store.run_dir / "result.json"
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
@@ -371,11 +378,15 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
             "controller_si": controller, "predicted_J": rows[-1]["predicted_J"] if rows else None}
     confirm = final.get("confirm")
     if confirm is not None:
-        best["controller_si"] = {**controller, **confirm.controller}
-        best["controller"] = _typed_controller(best["controller_si"])
         best["confirm"] = {"status": confirm.status, "J": confirm.J, "reason": confirm.reason,
                            "convergence_time": confirm.convergence_time}
-        best["objective"] = confirm.J
+        if confirm.ok:
+            best["controller_si"] = {**controller, **confirm.controller}
+            best["controller"] = _typed_controller(best["controller_si"])
+            best["objective"] = confirm.J
+        else:
+            out["status"] = "unconfirmed"
+            out["reason"] += f"; the confirmation episode at the perceived optimum failed: {confirm.reason}"
     compare = final.get("compare")
     if compare:
         table = []

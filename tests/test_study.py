@@ -192,3 +192,14 @@ def test_store_round_trips_an_episode_record(tmp_path):
     store.close()
     (back,) = Store(tmp_path / "s").episodes()
     assert back == record
+
+
+def test_resume_reads_the_scenario_as_run_with_its_overrides(tmp_path, monkeypatch):
+    from codesign.study import resume_study, start_study
+
+    scenario = load_scenario(QUICK, assignments=["z_sp=0.55"])
+    start_study(scenario, tmp_path / "run", seed=7).close()
+    monkeypatch.chdir(tmp_path)  # resume from elsewhere: stored paths are absolute
+    store, again = resume_study(tmp_path / "run")
+    assert again.controller["z_sp"] == pytest.approx(0.55) and again.outer.seed == 7
+    assert again.design == scenario.design and again.adapter == scenario.adapter
