@@ -20,6 +20,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..bounds import checked_box
+
 __all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive", "check_memory",
            "regular_grid", "flatness", "check_sense"]
 
@@ -143,28 +145,7 @@ class ParameterSpace:
     """
 
     def __init__(self, names, lower, upper):
-        if isinstance(names, str):
-            names = (names,)
-        names = tuple(names)
-        if not names:
-            raise ValueError("names: at least one controller parameter is needed")
-        if not all(isinstance(n, str) and n for n in names):
-            raise ValueError(f"names: expected non-empty strings, got {names!r}")
-        if len(set(names)) != len(names):
-            raise ValueError(f"names: duplicated names in {names!r}")
-        lo = np.atleast_1d(np.asarray(lower, dtype=float))
-        hi = np.atleast_1d(np.asarray(upper, dtype=float))
-        d = len(names)
-        for label, arr in (("lower", lo), ("upper", hi)):
-            if arr.shape != (d,):
-                raise ValueError(f"{label}: expected {d} values (one per name), got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{label}: bounds must be finite, got {arr.tolist()}")
-        bad = np.flatnonzero(~(lo < hi))
-        if bad.size:
-            i = int(bad[0])
-            what = "empty" if lo[i] == hi[i] else "inverted"
-            raise ValueError(f"lower/upper: {what} bounds for {names[i]!r}: lower = {lo[i]:g}, upper = {hi[i]:g}")
+        names, lo, hi = checked_box(names, lower, upper, "controller parameter")
         self.names = names
         self.lower = lo
         self.upper = hi

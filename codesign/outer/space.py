@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from ..bounds import checked_box
+
 __all__ = ["CandidateSet", "default_points_per_axis", "MAX_DEFAULT_CANDIDATES", "MAX_DEFAULT_POINTS_PER_AXIS"]
 
 log = logging.getLogger(__name__)
@@ -66,28 +68,8 @@ class CandidateSet:
     """
 
     def __init__(self, names, lower, upper, points_per_axis=None):
-        if isinstance(names, str):
-            names = (names,)
-        names = tuple(names)
-        if not names:
-            raise ValueError("names: at least one plant parameter is needed")
-        if not all(isinstance(n, str) and n for n in names):
-            raise ValueError(f"names: expected non-empty strings, got {names!r}")
-        if len(set(names)) != len(names):
-            raise ValueError(f"names: duplicated names in {names!r}")
+        names, lo, hi = checked_box(names, lower, upper, "plant parameter")
         d = len(names)
-        lo = np.atleast_1d(np.asarray(lower, dtype=float))
-        hi = np.atleast_1d(np.asarray(upper, dtype=float))
-        for label, arr in (("lower", lo), ("upper", hi)):
-            if arr.shape != (d,):
-                raise ValueError(f"{label}: expected {d} values (one per name), got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{label}: bounds must be finite, got {arr.tolist()}")
-        bad = np.flatnonzero(~(lo < hi))
-        if bad.size:
-            i = int(bad[0])
-            what = "empty" if lo[i] == hi[i] else "inverted"
-            raise ValueError(f"lower/upper: {what} bounds for {names[i]!r}: lower = {lo[i]:g}, upper = {hi[i]:g}")
         if points_per_axis is None:
             n_axis = np.full(d, default_points_per_axis(d), dtype=int)
         else:
