@@ -203,3 +203,20 @@ def test_resume_reads_the_scenario_as_run_with_its_overrides(tmp_path, monkeypat
     store, again = resume_study(tmp_path / "run")
     assert again.controller["z_sp"] == pytest.approx(0.55) and again.outer.seed == 7
     assert again.design == scenario.design and again.adapter == scenario.adapter
+
+
+def test_progress_is_plain_lines_when_not_a_terminal():
+    import io
+
+    from codesign.progress import Progress
+
+    stream = io.StringIO()
+    progress = Progress(stream=stream, sense="max")
+    progress.start(total=3)
+    for J in (1.2, None, 1.5):
+        progress.episode_done(EpisodeRecord("batch", 0, 0, [0.5], "ok" if J else "failed", J, reason="slack"))
+    progress.iteration_done({}, "iteration 1: best x = 0.5")
+    progress.finish()
+    text = stream.getvalue()
+    assert "\x1b" not in text and "\r" not in text
+    assert "iteration 1: best x = 0.5" in text and "3/3 episodes, 1 failed, best J 1.5" in text
