@@ -277,6 +277,27 @@ def _slug(name):
     return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "study"
 
 
+def cmd_inspect(args):
+    """What an FMU declares: version, kinds, platforms, capabilities, variables."""
+    from .fmuinfo import format_fmu_info, read_fmu_info
+
+    info = read_fmu_info(args.fmu)
+    print(info.to_json() if args.json else format_fmu_info(info))
+    return 0
+
+
+def cmd_export(args):
+    """The optimised design of a finished study for modelling tools."""
+    from .export import export_run
+
+    def warn(message):
+        print(f"codesign export: warning: {message}", file=sys.stderr)
+
+    path = export_run(args.run_dir, args.format, out=args.out, scale=args.scale, warn=warn)
+    print(path)
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="codesign", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"codesign {__version__}")
@@ -336,6 +357,19 @@ def build_parser():
     p.add_argument("--best-over", metavar="NAME", help="tabulate the best value over this axis (and where)")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress lines")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("inspect", help="FMI version, kinds, platforms, capabilities and variables of an FMU")
+    p.add_argument("fmu", help="the .fmu file")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text and tables")
+    p.set_defaults(func=cmd_inspect)
+
+    p = sub.add_parser("export", help="the best design of a finished study as SSP, JSON, CSV, MATLAB or Modelica")
+    p.add_argument("run_dir", help="the study's run directory (result.json, study.sqlite)")
+    p.add_argument("--format", required=True, choices=["ssv", "ssp", "json", "csv", "mat", "modelica"])
+    p.add_argument("-o", "--out", metavar="PATH", help="output file or folder (default: RUN_DIR/<study>.<ext>)")
+    p.add_argument("--scale", type=float, metavar="L",
+                   help="length scale factor: apply the dynamic-similarity laws (docs/exports.md)")
+    p.set_defaults(func=cmd_export)
     return parser
 
 
