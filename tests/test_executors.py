@@ -290,9 +290,9 @@ def test_make_executor(monkeypatch):
     assert made == [(None, 3), ("tcp://10.0.0.1:8786", None)]
 
 
-def test_sweep_turns_a_task_failure_into_a_failed_episode():
-    from codesign.sweep import _as_result
+def test_a_task_failure_becomes_a_failed_episode():
+    from codesign.episode import episode_outcome
 
-    result = _as_result(TaskFailure("crashed", "worker process died (signal 11, SIGSEGV)"))
+    result = episode_outcome(TaskFailure("crashed", "worker process died (signal 11, SIGSEGV)"))
     assert not result.ok and result.status == "crashed" and result.J is None
     assert result.reason == "worker process died (signal 11, SIGSEGV)"
