@@ -293,7 +293,7 @@ def cmd_export(args):
     def warn(message):
         print(f"codesign export: warning: {message}", file=sys.stderr)
 
-    path = export_run(args.run_dir, args.format, out=args.out, scale=args.scale, warn=warn)
+    path = export_run(args.run_dir, args.format, out=args.out, scale=args.scale, laws=args.laws, warn=warn)
     print(path)
     return 0
 
@@ -369,6 +369,8 @@ def build_parser():
     p.add_argument("-o", "--out", metavar="PATH", help="output file or folder (default: RUN_DIR/<study>.<ext>)")
     p.add_argument("--scale", type=float, metavar="L",
                    help="length scale factor: apply the dynamic-similarity laws (docs/exports.md)")
+    p.add_argument("--laws", choices=["dissertation", "froude"], default="dissertation",
+                   help="with --scale: the dissertation's rules (default) or Froude similarity throughout")
     p.set_defaults(func=cmd_export)
     return parser
 

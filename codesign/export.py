@@ -25,7 +25,6 @@ from __future__ import annotations
 import csv
 import datetime
 import hashlib
-import io
 import json
 import logging
 import math
@@ -79,6 +78,7 @@ class Entry:
     law: str | None = None
     factor: float | None = None
     base_unit: dict = field(default_factory=dict, repr=False)  # SI exponents of unit (None: unknown)
+    value_type: str = "Real"  # Real, Integer or Boolean (the SSV element)
 
 
 @dataclass
@@ -173,18 +173,24 @@ def _unit_base(unit, fmu_units):
         return None
 
 
+_VALUE_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Boolean",
+                **{t: "Integer" for t in ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+                                          "UInt64")}}
+
+
 def _si_unit(spec):
     return "rad" if spec.unit == "deg" else spec.unit
 
 
-def collect(run_dir, scale=None) -> Export:
+def collect(run_dir, scale=None, laws="dissertation") -> Export:
     """Everything an export holds, from a finished study's run directory;
-    with ``scale`` the dynamic-similarity laws applied (every FMU parameter
-    is then exported, since the lab-scale defaults of the FMU are not those
-    of another scale)."""
+    with ``scale`` the dynamic-similarity laws ``laws`` ("dissertation" or
+    "froude", codesign.similarity) applied (every FMU parameter is then
+    exported, since the lab-scale defaults of the FMU are not those of
+    another scale)."""
     from .fmuinfo import read_fmu_info
     from .flight.parameters import CONTROLLER_PARAMETERS, DEG, PERTURBATION_PARAMETERS
-    from .similarity import check_scalable, law_for
+    from .similarity import TIME_LAW, check_scalable, law_for
 
     run_dir = pathlib.Path(run_dir)
     result, scenario = _load_run(run_dir)
@@ -207,10 +213,14 @@ def collect(run_dir, scale=None) -> Export:
             why = "not a variable of the FMU" if var is None else (
                 "an array" if var.is_array else f"a {var.variability} {var.causality}, not a settable parameter")
             raise ExportError(f"{run_dir}: plant parameter {name}: {why} ({fmu_path})")
+        value_type = _VALUE_TYPES.get(var.type)
+        if value_type is None:
+            log.warning("%s: %s is a %s parameter; left out of the export", fmu_path, name, var.type)
+            continue
         if name in plant:
             value = float(plant[name])
             origin = "optimised" if name in optimised else "scenario"
-        elif isinstance(var.start, (int, float)) and not isinstance(var.start, bool):
+        elif isinstance(var.start, (int, float)):
             value, origin = float(var.start), "default"
         else:
             log.warning("%s: %s has no numeric start value; left out of the export", fmu_path, name)
@@ -218,7 +228,7 @@ def collect(run_dir, scale=None) -> Export:
         unit = var.unit or ""
         typed_unit, factor = ("deg", DEG) if unit == "rad" else (unit, 1.0)
         entries.append(Entry(name, "plant", value, unit, value / factor, typed_unit, origin, var.description,
-                             base_unit=_unit_base(unit, info.units)))
+                             base_unit=_unit_base(unit, info.units), value_type=value_type))
 
     # controller: every parameter as run, the optimum (adapted by the inner loop or a design variable) over them
     controller = dict(scenario.controller)
@@ -247,15 +257,32 @@ def collect(run_dir, scale=None) -> Export:
     L = None
     if scale is not None:
         L = float(scale)
-        check_scalable([(e.kind, e.name) for e in entries] + [("objective", k) for k in objective["weights"]], L)
+        check_scalable([(e.kind, e.name) for e in entries] + [("objective", k) for k in objective["weights"]], L,
+                       laws)
         for e in entries:
-            law = law_for(e.kind, e.name)
+            law = law_for(e.kind, e.name, laws)
+            if e.value_type != "Real" and law.exponent != 0:
+                raise ExportError(f"{run_dir}: plant parameter {e.name} is {e.value_type}: its law {law.text} "
+                                  f"cannot scale it to L = {L:g}")
             e.factor = law.factor(L)
             e.law = f"{law.text} ({law.source})"
             e.value *= e.factor
             e.typed_value *= e.factor
-        objective["scale_note"] = (f"the objective was measured at the run's scale; the parameters are scaled to "
-                                   f"L = {L:g}")
+        f = TIME_LAW.factor(L)
+        objective["scaled_times"] = {"dt": objective["dt"] * f, "duration": None, "window": None}
+        if objective["episode"]:
+            objective["scaled_times"].update(duration=objective["episode"]["duration"] * f,
+                                             window=[w * f for w in objective["episode"]["window"]])
+        if laws == "froude" and objective["value"] is not None:
+            integral = objective["unit"] == "s"
+            objective["expected_value"] = objective["value"] * (f if integral else 1.0)
+            objective["scale_note"] = (f"value: measured at the run's scale; expected_value: at L = {L:g} under "
+                                       "Froude similarity, with dt, the episode and its window scaled by L^(1/2) "
+                                       "(scaled_times)")
+        else:
+            objective["scale_note"] = (f"value: measured at the run's scale.  The dissertation's controller rules 3 "
+                                       f"and 4 do not keep this closed loop similar: no objective is predicted at "
+                                       f"L = {L:g} (--laws froude does; docs/exports.md)")
     warnings = []
     for e in entries:
         var = info.variable(e.name) if e.kind == "plant" else None
@@ -277,7 +304,7 @@ def collect(run_dir, scale=None) -> Export:
         "study_finished": result.get("finished"), "study_codesign_version": result.get("codesign_version"),
         "seed": result.get("seed"), "strategy": result.get("strategy"),
         "exported": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "codesign_version": __version__, "scale": L,
+        "codesign_version": __version__, "scale": L, "laws": laws if L is not None else None,
     }
     return Export(result.get("name", scenario.name), info.model_name or "Model", fmu_path, info, entries, objective,
                   provenance, L, warnings)
@@ -309,19 +336,25 @@ def _slug(name):
     return re.sub(r"[^A-Za-z0-9._-]+", "-", str(name)).strip("-") or "export"
 
 
+def _scale_suffix(export):
+    if export.scale is None:
+        return ""
+    return f"_L{export.scale:g}" + ("_froude" if export.provenance.get("laws") == "froude" else "")
+
+
 def default_path(export: Export, fmt: str, run_dir) -> pathlib.Path:
-    suffix = f"_L{export.scale:g}" if export.scale is not None else ""
+    suffix = _scale_suffix(export)
     return pathlib.Path(run_dir) / f"{_slug(export.name)}{suffix}{EXTENSIONS[fmt]}"
 
 
-def export_run(run_dir, fmt, out=None, scale=None, warn=None) -> pathlib.Path:
+def export_run(run_dir, fmt, out=None, scale=None, laws="dissertation", warn=None) -> pathlib.Path:
     """Writes one export of the study in ``run_dir``; returns its path.
     ``out``: a file, or a folder (an existing one, or a path ending in /;
     default: ``run_dir``).  ``warn``: called with each warning (default:
     logged)."""
     if fmt not in FORMATS:
         raise ExportError(f"--format {fmt}: expected one of {', '.join(FORMATS)}")
-    export = collect(run_dir, scale=scale)
+    export = collect(run_dir, scale=scale, laws=laws)
     if out is None:
         path = default_path(export, fmt, run_dir)
     else:
@@ -370,6 +403,9 @@ def write_csv(export, path):
                         e.law or "", e.description])
         w.writerow(["J", "objective", "" if obj["value"] is None else _num(obj["value"]), obj["unit"],
                     "" if obj["value"] is None else _num(obj["value"]), obj["unit"], "", "", _objective_text(obj)])
+        if obj.get("expected_value") is not None:
+            w.writerow(["J_expected", "objective", _num(obj["expected_value"]), obj["unit"],
+                        _num(obj["expected_value"]), obj["unit"], "", "", obj["scale_note"]])
         for key, value in export.provenance.items():
             w.writerow([key, "provenance", "" if value is None else (value if isinstance(value, str)
                                                                      else json.dumps(value)),
@@ -423,6 +459,10 @@ def write_mat(export, path):
     if obj.get("episode"):
         data["objective"]["duration"] = float(obj["episode"]["duration"])
         data["objective"]["window"] = np.array(obj["episode"]["window"], dtype=float)
+    if obj.get("scaled_times"):
+        data["objective"]["scaled_times"] = _mat_value(obj["scaled_times"])
+    if obj.get("expected_value") is not None:
+        data["objective"]["expected_value"] = float(obj["expected_value"])
     data["provenance"] = _mat_value({k: (json.dumps(v) if isinstance(v, (dict, list)) else v)
                                      for k, v in export.provenance.items()})
     savemat(str(path), data, long_field_names=True, do_compression=True)
@@ -450,6 +490,14 @@ def _mo_name(name):
     return "'" + name.replace("\\", "\\\\").replace("'", "\\'") + "'"
 
 
+def _mo_value(e):
+    if e.value_type == "Integer":
+        return str(int(e.value))
+    if e.value_type == "Boolean":
+        return "true" if e.value else "false"
+    return _num(e.value)
+
+
 def _mo_string(text):
     return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -464,11 +512,11 @@ def write_modelica(export, path):
     lines = [f"// codesign export of study {p['study']!r}: the plant parameters as a modifier of {model},",
              "// the controller and flow parameters as records.  SI values (the FMU's units; angles in rad).",
              f"// objective: J = {obj['value']!r} {obj['unit']}, {_objective_text(obj)}"]
-    for key in ("scenario", "fmu", "fmu_sha256", "study_finished", "exported", "codesign_version", "scale"):
+    for key in ("scenario", "fmu", "fmu_sha256", "study_finished", "exported", "codesign_version", "scale", "laws"):
         if p[key] is not None:
             lines.append(f"// {key}: {p[key]}")
     plant = export.of("plant")
-    mods = [f"{_mo_name(e.name)} = {_num(e.value)}" for e in plant]
+    mods = [f"{_mo_name(e.name)} = {_mo_value(e)}" for e in plant]
     if len(mods) <= 4:
         lines.append(f"{model}({', '.join(mods)})")
     else:
@@ -519,6 +567,10 @@ def _parameter_set(name, entries, description, export, top=False):
         p = etree.SubElement(params, f"{{{NS['ssv']}}}Parameter", name=e.name)
         if e.description:
             p.set("description", e.description)
+        if e.value_type != "Real":
+            text = str(int(e.value)) if e.value_type == "Integer" else ("true" if e.value else "false")
+            etree.SubElement(p, f"{{{NS['ssv']}}}{e.value_type}", value=text)
+            continue
         real = etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=_num(e.value))
         if e.unit and e.base_unit is not None:
             real.set("unit", e.unit)
@@ -554,7 +606,8 @@ def _objective_attrs(obj):
     return {"kind": obj["kind"], "sense": obj["sense"], "value": obj["value"], "unit": obj["unit"],
             "measured_by": obj["measured_by"], "mode": obj["mode"], "dt": obj["dt"], "duration": ep.get("duration"),
             "window_start": window[0], "window_end": window[1], "weights": obj["weights"],
-            "predicted": obj.get("predicted"), "scale_note": obj.get("scale_note")}
+            "predicted": obj.get("predicted"), "expected_value": obj.get("expected_value"),
+            "scaled_times": obj.get("scaled_times"), "scale_note": obj.get("scale_note")}
 
 
 def ssv_tree(export):
@@ -655,7 +708,7 @@ def write_ssp(export, path):
     """The .ssp archive: SystemStructure.ssd, resources/<FMU>,
     resources/<study>.ssv."""
     fmu_name = f"resources/{export.fmu_path.name}"
-    ssv_name = f"resources/{_slug(export.name)}{'_L%g' % export.scale if export.scale is not None else ''}.ssv"
+    ssv_name = f"resources/{_slug(export.name)}{_scale_suffix(export)}.ssv"
     ssd = ssd_tree(export, fmu_name, ssv_name)
     _validate(ssd.getroot(), "SystemStructureDescription.xsd", "SystemStructure.ssd")
     tmp = pathlib.Path(path).with_suffix(".ssp.tmp")
@@ -698,11 +751,12 @@ def read_ssv(path) -> dict:
             out[kind] = _read_set(child, ns) if child is not None else {}
         elif kind in ("objective", "provenance") and len(ann):
             attrs = {}
-            for k, v in ann[0].attrib.items():
+            for k, v in ann[0].attrib.items():  # camelCase attributes back to the snake_case keys of the export
+                key = re.sub(r"([A-Z])", lambda m: "_" + m.group(1).lower(), k)
                 try:
-                    attrs[k] = json.loads(v)
+                    attrs[key] = json.loads(v)
                 except ValueError:
-                    attrs[k] = v
+                    attrs[key] = v
             out[kind] = attrs
     return out
 

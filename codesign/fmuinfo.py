@@ -60,7 +60,8 @@ class FMUVariable:
     """One declared variable.  ``start``, ``min`` and ``max`` are floats for
     numeric scalars, the declared text otherwise (arrays, strings).
     ``dimensions`` (FMI 3.0 arrays): one entry per dimension, an int for a
-    fixed size or the name of the structural parameter that holds it."""
+    fixed size or the name of the structural parameter that holds it;
+    ``shape``: the sizes at the start values."""
     name: str
     value_reference: int
     type: str
@@ -74,6 +75,7 @@ class FMUVariable:
     display_unit: str | None
     description: str
     dimensions: list = field(default_factory=list)
+    shape: list = field(default_factory=list)   # the array's size at the start values of its dimensions
 
     @property
     def is_array(self) -> bool:
@@ -246,7 +248,8 @@ def _variable(v, dimension_names) -> FMUVariable:
         if v.type == "Boolean" and isinstance(start, str):
             start = start in ("true", "1")
     return FMUVariable(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, start, lo, hi,
-                       attr("unit"), attr("displayUnit"), v.description or "", dims)
+                       attr("unit"), attr("displayUnit"), v.description or "", dims,
+                       list(v.shape) if dims and v.shape else [])
 
 
 def read_fmu_info(path) -> FMUInfo:

@@ -12,11 +12,17 @@ derivation where the text is silent (docs/exports.md has the table).
 Froude similarity (the dissertation's plant rule 3) with the same gravity
 and the same fluid density gives the exponent of any SI quantity from its
 base units: length ~ L, time ~ L^(1/2) (so velocity ~ L^(1/2)), mass ~ L^3
-and angles unchanged; :func:`froude_exponent` computes it.  Four of the
-dissertation's controller rules do not follow from that derivation and
-are kept as the dissertation states them: kp_z ~ 1/L (Froude: L^(-1/2)),
-and the lead-filter time constants and the square-wave period ~ L
-(Froude: L^(1/2)).
+and angles unchanged; :func:`froude_exponent` computes it.  Every law here
+agrees with it except the dissertation's controller rules 3 and 4, kept as
+the dissertation states them: kp_z ~ 1/L (Froude: L^(-1/2)), and the
+lead-filter time constants tau_z, tau_theta, tau_phi and the square-wave
+period T_sq ~ L (Froude: L^(1/2)).  ``laws="froude"`` (`--laws froude`)
+uses the Froude exponents for those five instead (:data:`FROUDE_LAWS`):
+with them, and the controller sample time and the episode's times scaled
+by L^(1/2) (:data:`TIME_LAW`), the scaled BAT flies the lab-scale
+trajectories in L^(1/2) times the time (angles equal, lengths times L;
+tests/test_export.py checks it), which the dissertation's five do not
+reproduce in this model (docs/exports.md).
 """
 from __future__ import annotations
 
@@ -27,7 +33,7 @@ from fractions import Fraction
 
 from .errors import CodesignError
 
-__all__ = ["Law", "LAWS", "SOURCES", "SimilarityError", "law_for", "scale_value", "check_scalable",
+__all__ = ["Law", "LAWS", "FROUDE_LAWS", "LAW_SETS", "TIME_LAW", "SOURCES", "SimilarityError", "law_for", "scale_value", "check_scalable",
            "froude_exponent", "parse_unit", "format_exponent", "laws_table"]
 
 SOURCES = {
@@ -138,18 +144,18 @@ LAWS = {
         ("theta_sp", 0, "Froude derivation", _ANGLE),
         ("phi_sp", 0, "Froude derivation", _ANGLE),
         ("z_sp", 1, "Froude derivation", "altitude set-point: a length (geometric similarity)"),
-        ("kp_z", -1, "controller rule 3", "as the dissertation states; Froude alone would give L^(-1/2) (1/s)"),
+        ("kp_z", -1, "controller rule 3", "as the dissertation states ((m/s)/m = 1/s)"),
         ("kd_z", 0, "Froude derivation", "(m/s)/(m/s): dimensionless; the dissertation gives no rule"),
-        ("tau_z", 1, "controller rule 4", "as the dissertation states; Froude alone would give L^(1/2)"),
+        ("tau_z", 1, "controller rule 4", "as the dissertation states (a time)"),
         ("kp_theta", Fraction(1, 2), "controller rule 2", "(m/s)/rad"),
         ("kd_theta", 1, "controller rule 1", "(m/s)/(rad/s) = m/rad"),
-        ("tau_theta", 1, "controller rule 4", "as the dissertation states; Froude alone would give L^(1/2)"),
+        ("tau_theta", 1, "controller rule 4", "as the dissertation states (a time)"),
         ("kp_phi", Fraction(1, 2), "controller rule 2", "(m/s)/rad"),
         ("kd_phi", 1, "controller rule 1", "(m/s)/(rad/s) = m/rad"),
-        ("tau_phi", 1, "controller rule 4", "as the dissertation states; Froude alone would give L^(1/2)"),
+        ("tau_phi", 1, "controller rule 4", "as the dissertation states (a time)"),
         ("u_sat", Fraction(1, 2), "controller rule 2", "v_l^sat"),
         ("a_sq", 0, "Froude derivation", _ANGLE),
-        ("T_sq", 1, "controller rule 4", "as the dissertation states; Froude alone would give L^(1/2)"),
+        ("T_sq", 1, "controller rule 4", "as the dissertation states (a time)"),
         ("Theta_lim", 0, "Froude derivation", _ANGLE),
         ("beta_bar_sp", 0, "Froude derivation", _ANGLE),
         ("v_cw_sp", Fraction(1, 2), "Froude derivation", "a velocity"),
@@ -176,8 +182,21 @@ LAWS = {
 }
 
 
-def law_for(kind: str, name: str) -> Law | None:
-    return LAWS.get(kind, {}).get(name)
+# the dissertation's controller rules 3 and 4 replaced by their Froude derivation
+FROUDE_LAWS = {kind: dict(laws) for kind, laws in LAWS.items()}
+for _name, _rule in (("kp_z", 3), ("tau_z", 4), ("tau_theta", 4), ("tau_phi", 4), ("T_sq", 4)):
+    FROUDE_LAWS["controller"][_name] = Law(Fraction(-1 if _name == "kp_z" else 1, 2), "Froude derivation",
+                                           f"in place of controller rule {_rule} of the dissertation")
+TIME_LAW = Law(Fraction(1, 2), "time constants", "controller sample time dt, episode length and evaluation window")
+LAW_SETS = {"dissertation": LAWS, "froude": FROUDE_LAWS}
+
+
+def law_for(kind: str, name: str, laws: str = "dissertation") -> Law | None:
+    """The law of parameter ``name`` of ``kind`` in the law set ``laws``
+    ("dissertation" or "froude"), or None."""
+    if laws not in LAW_SETS:
+        raise SimilarityError(f"laws {laws!r}: expected one of {', '.join(LAW_SETS)}")
+    return LAW_SETS[laws].get(kind, {}).get(name)
 
 
 def _check_L(L):
@@ -185,11 +204,11 @@ def _check_L(L):
         raise SimilarityError(f"scale factor L = {L!r}: must be a positive number")
 
 
-def check_scalable(pairs, L) -> None:
+def check_scalable(pairs, L, laws: str = "dissertation") -> None:
     """Raises SimilarityError naming every (kind, name) without a law (all
     at once), or a bad L."""
     _check_L(L)
-    missing = [(k, n) for k, n in pairs if law_for(k, n) is None]
+    missing = [(k, n) for k, n in pairs if law_for(k, n, laws) is None]
     if missing:
         by_kind = {}
         for k, n in missing:
@@ -199,12 +218,9 @@ def check_scalable(pairs, L) -> None:
                               "(codesign/similarity.py LAWS; docs/exports.md)")
 
 
-def scale_value(kind: str, name: str, value: float, L: float) -> float:
-    law = law_for(kind, name)
-    if law is None:
-        check_scalable([(kind, name)], L)
-    _check_L(L)
-    return float(value) * law.factor(L)
+def scale_value(kind: str, name: str, value: float, L: float, laws: str = "dissertation") -> float:
+    check_scalable([(kind, name)], L, laws)
+    return float(value) * law_for(kind, name, laws).factor(L)
 
 
 # -- dimensional analysis ------------------------------------------------------
@@ -302,9 +318,12 @@ def format_exponent(exponent: Fraction) -> str:
 
 
 def laws_table() -> str:
-    """The Markdown table of docs/exports.md: kind, parameter, law, source, note."""
-    lines = ["| kind | parameter | law | source | note |", "|---|---|---|---|---|"]
+    """The Markdown table of docs/exports.md: kind, parameter, law, source,
+    the `--laws froude` law where it differs, note."""
+    lines = ["| kind | parameter | law | source | `--laws froude` | note |", "|---|---|---|---|---|---|"]
     for kind, laws in LAWS.items():
         for name, law in laws.items():
-            lines.append(f"| {kind} | `{name}` | {law.text} | {law.source} | {law.note} |")
+            alt = FROUDE_LAWS[kind][name]
+            other = alt.text if alt.exponent != law.exponent else ""
+            lines.append(f"| {kind} | `{name}` | {law.text} | {law.source} | {other} | {law.note} |")
     return "\n".join(lines)
