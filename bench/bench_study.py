@@ -31,6 +31,7 @@ import time
 REPO = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from codesign.scenario import load_scenario  # noqa: E402
 from codesign.store import Store  # noqa: E402
 from codesign.study import format_result  # noqa: E402
 
@@ -39,8 +40,11 @@ SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
 GRID = [REPO / "bench" / "ground_truth" / name / "sweep.csv" for name in ("squarewave_grid", "squarewave_grid_even")]
 
 
-def read_grid(paths):
-    rows = [row for path in paths for row in csv.DictReader(open(path))]
+def read_grid(paths, space):
+    """The grid's episodes inside the study's design space (typed units)."""
+    bounds = {n: (lo / u[1], hi / u[1]) for n, lo, hi, u in zip(space.names, space.lower, space.upper, space.units)}
+    rows = [row for path in paths for row in csv.DictReader(open(path))
+            if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())]
     ok = [r for r in rows if r["status"] == "ok"]
     best = max(ok, key=lambda r: float(r["J"]))
     return {"episodes": len(rows), "failed": len(rows) - len(ok), "best_J": float(best["J"]),
@@ -87,7 +91,7 @@ def main():
     parser.add_argument("--report", help="also write the output to this Markdown file")
     args = parser.parse_args()
     out = pathlib.Path(args.out)
-    grid = read_grid(GRID)
+    grid = read_grid(GRID, load_scenario(NESTED).design)
     say(f"grid: {grid['episodes']} episodes ({grid['failed']} failed), {grid['simulated_seconds']:.0f} s simulated; "
           f"best J = {grid['best_J']:.4f} at {grid['best']}")
 
