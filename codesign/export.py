@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field
 
 from . import __version__
 from .errors import CodesignError
+from .study import file_sha256
 
 __all__ = ["FORMATS", "ExportError", "Entry", "Export", "collect", "write", "export_run", "read_ssv",
            "simulate_ssp", "modelica_unit"]
@@ -102,14 +103,6 @@ class Export:
 
 # -- collecting ----------------------------------------------------------------
 
-def _sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _load_run(run_dir: pathlib.Path):
     """(result.json, the scenario as run)."""
     from .scenario import load_scenario
@@ -153,7 +146,7 @@ def _fmu_of(run_dir, result, scenario) -> pathlib.Path:
     except CodesignError as exc:
         log.warning("%s", exc)
     for path in candidates:
-        if path.is_file() and (want is None or _sha256(path) == want):
+        if path.is_file() and (want is None or file_sha256(path) == want):
             return path
     shown = ", ".join(str(p) for p in candidates) or "none recorded"
     raise ExportError(f"{run_dir}: the study's FMU (sha256 {str(want)[:12]}) is not at {shown} any more, or has "
@@ -299,7 +292,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         "scenario": result.get("scenario", scenario.source),
         "scenario_sha256": hashlib.sha256(text.encode()).hexdigest(),
         "overrides": getattr(scenario, "overrides", None) or None,
-        "fmu": str(fmu_path), "fmu_sha256": result.get("fmu_sha256") or _sha256(fmu_path),
+        "fmu": str(fmu_path), "fmu_sha256": result.get("fmu_sha256") or file_sha256(fmu_path),
         "model_name": info.model_name, "fmi_version": info.fmi_version, "study_status": result.get("status"),
         "study_finished": result.get("finished"), "study_codesign_version": result.get("codesign_version"),
         "seed": result.get("seed"), "strategy": result.get("strategy"),
