@@ -28,10 +28,10 @@ def cmd_build_fmu(args):
 def _scenario(args):
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, mode=args.mode, assignments=args.set or ())
-    if getattr(args, "fmu", None):
-        scenario.fmu = str(pathlib.Path(args.fmu).resolve())
-    return scenario
+    # --fmu: the scenario is checked against the replacement before anything runs
+    fmu = getattr(args, "fmu", None)
+    fmu = fmu if fmu is None or fmu.startswith("bundled:") else str(pathlib.Path(fmu).resolve())
+    return load_scenario(args.scenario, mode=args.mode, assignments=args.set or (), fmu=fmu)
 
 
 def cmd_episode(args):

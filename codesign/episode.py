@@ -1,6 +1,12 @@
-"""One experiment: the BAT FMU under closed-loop flight control for a given
-duration, at fixed controller parameters.  The only place that steps the
-plant in a loop.
+"""One experiment: the plant FMU under closed-loop control for a given
+duration, with fixed controller parameters or an inner-loop adapter moving
+them.  The only place that steps the plant in a loop.
+
+Two loops share one structure: :func:`run_episode` flies the BAT with its
+flight controller, flow perturbation and index (eqs 14-28), unchanged and
+tuned for speed; :func:`run_generic_episode` drives any FMU with the
+generic controller of :mod:`codesign.generic` and an expression objective.
+:func:`run_episode_on` picks the one a configuration asks for.
 """
 from __future__ import annotations
 
@@ -15,7 +21,7 @@ from .errors import SimulationError
 from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
 
 __all__ = ["AdapterSpec", "EpisodeConfig", "EpisodeResult", "episode_outcome", "run_episode", "run_episode_on",
-           "plant_outputs", "BAT_INPUTS", "TRACE_OUTPUTS"]
+           "run_generic_episode", "plant_outputs", "generic_outputs", "BAT_INPUTS", "TRACE_OUTPUTS"]
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +65,13 @@ class EpisodeConfig:
         convergence time t_c and lasts adapter.eval_seconds (eq 51); the
         duration is then the longest the episode may run.
     trace_every : keep every n-th sample in the trace (0: no trace).
+    plant_spec : how to open the FMU (codesign.plant.PlantSpec: interface,
+        integrator, tolerance, name map, typed units); None: co-simulation,
+        FMU names, SI.
+    control : the generic controller (codesign.generic.ControlSpec); None
+        for the BAT flight controller of ``mode``.
+    objective_spec : an expression objective (codesign.generic.ObjectiveSpec),
+        with ``objective = "expression"``.
     """
     mode: str
     controller: dict
@@ -71,6 +84,9 @@ class EpisodeConfig:
     window: tuple = (30.0, None)
     trace_every: int = 0
     adapter: AdapterSpec | None = None
+    plant_spec: object = None
+    control: object = None
+    objective_spec: object = None
 
     def window_bounds(self):
         start, end = self.window
@@ -84,7 +100,12 @@ class EpisodeConfig:
             return QualityOfFlight(*self.weights)
         if self.objective == "power_factor":
             return PowerFactor()
-        raise ValueError(f"unknown objective {self.objective!r}: expected quality_of_flight or power_factor")
+        if self.objective == "expression" and self.objective_spec is not None:
+            from .generic import ExpressionObjective
+
+            return ExpressionObjective(self.objective_spec)
+        raise ValueError(f"unknown objective {self.objective!r}: expected quality_of_flight, power_factor or "
+                         "expression (with an objective_spec)")
 
 
 @dataclass
@@ -263,20 +284,180 @@ def _surface_report(adapter, names):
 _PLANTS = {}
 
 
-def _plant_for(fmu_path, outputs):
-    """This process's FMUPlant for an FMU and output list, instantiated once
-    and reused with reset() by every later episode."""
+def _plant_for(fmu_path, outputs, inputs=BAT_INPUTS, spec=None):
+    """This process's FMUPlant for an FMU, its inputs and outputs and how to
+    open it, instantiated once and reused with reset() by every later
+    episode."""
     from .plant import FMUPlant
 
-    key = (str(fmu_path), tuple(outputs))
+    key = (str(fmu_path), tuple(inputs), tuple(outputs), spec)
     plant = _PLANTS.get(key)
     if plant is None:
-        plant = _PLANTS[key] = FMUPlant(fmu_path, BAT_INPUTS, outputs, instance_name="episode")
+        kwargs = spec.kwargs() if spec is not None else {}
+        plant = _PLANTS[key] = FMUPlant(fmu_path, inputs, outputs, instance_name="episode", **kwargs)
     return plant
 
 
+def _available(fmu_path, names, spec):
+    """The names the FMU can output (a BAT-like vendor FMU may lack some
+    trace outputs)."""
+    from .plant import describe_fmu
+
+    desc = describe_fmu(fmu_path)
+    mapping = dict(spec.name_map) if spec is not None else {}
+    out = []
+    for n in names:
+        try:
+            desc.resolve(n, mapping.get(n))
+        except Exception:
+            continue
+        out.append(n)
+    return tuple(out)
+
+
+def generic_outputs(config: EpisodeConfig):
+    """The outputs a generic episode reads: the measured ones, then the
+    plant outputs the objective uses."""
+    names = list(config.control.measured)
+    for n in config.objective_spec.names if config.objective_spec is not None else ():
+        if n not in names and n not in _non_plant_names(config):
+            names.append(n)
+    return tuple(names)
+
+
+def _non_plant_names(config):
+    c = config.control
+    return {"t", *config.controller, *c.signals, *c.plant_inputs}
+
+
 def run_episode_on(fmu_path, config: EpisodeConfig) -> EpisodeResult:
-    """run_episode on this process's cached plant (picklable entry point for
-    worker processes)."""
-    outputs = plant_outputs(TRACE_OUTPUTS if config.trace_every else ())
-    return run_episode(_plant_for(fmu_path, outputs), config)
+    """run_episode (or run_generic_episode) on this process's cached plant
+    (picklable entry point for worker processes)."""
+    spec = config.plant_spec
+    if config.control is not None:
+        plant = _plant_for(fmu_path, generic_outputs(config), config.control.plant_inputs, spec)
+        return run_generic_episode(plant, config)
+    extra = ()
+    if config.trace_every:
+        extra = TRACE_OUTPUTS if spec is None else _available(fmu_path, TRACE_OUTPUTS, spec)
+    if config.objective_spec is not None:
+        extra = (*extra, *config.objective_spec.names)
+    outputs = plant_outputs(extra)
+    return run_episode(_plant_for(fmu_path, outputs, BAT_INPUTS, spec), config)
+
+
+def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
+    """One closed-loop episode of the generic controller (config.control) on
+    ``plant`` (an FMUPlant with inputs control.plant_inputs and outputs
+    generic_outputs(config)), scored by the expression objective.
+
+    The same rules as run_episode: without an adapter the index is taken
+    over config.window; with one, the adapter moves its parameters every
+    sample from the instantaneous index (the objective's integrand) until
+    it converges at t_c, then they are frozen at its optimum and the index
+    is taken over [t_c, t_c + eval_seconds] (eq 51).  A failure of the
+    plant or of an expression (division by zero, a domain error) ends the
+    episode with status "failed" and its reason; nothing is raised.
+    """
+    from .generic import GenericController
+
+    names = plant.output_names
+    dt = config.dt
+    controller = GenericController(config.control, config.controller, dt, names)
+    objective = config.make_objective()
+    n_steps = int(round(config.duration / dt))
+    inputs = tuple(plant.input_names)
+    signals = config.control.signals
+    # the objective reads from env = outputs + inputs + references + [t] + its parameters
+    params_used = [n for n in objective.MEASURED if n in controller.params and n not in names and n not in inputs]
+    position = {}
+    for i, n in enumerate((*names, *inputs, *signals, "t", *params_used)):
+        position.setdefault(n, i)
+    io = [position[n] for n in objective.MEASURED]
+    spec = config.adapter
+    adapter = spec.build(objective.sense, dt) if spec else None
+    adapted = tuple(spec.names) if spec else ()
+    if adapter is None:
+        win_start, win_end = config.window_bounds()
+    else:
+        for name, value in zip(adapted, spec.initial):
+            controller.set(name, value)
+        adapter.reset(list(spec.initial))
+        win_start, win_end = math.inf, math.inf
+        latest_start = config.duration - spec.eval_seconds
+    trace_every = config.trace_every
+    trace_names = ("time", *inputs, *names, *adapted)
+    trace = []
+    j_sum = 0.0
+    n_window = 0
+    t_c = None
+    converged = False
+    p = list(spec.initial) if spec else []
+    params = controller.params
+    u = []
+    wall = time.perf_counter()
+    t = 0.0
+    try:
+        y = plant.reset(config.plant).tolist()
+        controller.reset()
+        for k in range(n_steps):
+            t = k * dt
+            adapting = adapter is not None and t_c is None and t >= spec.warmup
+            if adapting:
+                p = adapter.propose(t).tolist()
+                for name, value in zip(adapted, p):
+                    controller.set(name, value)
+            u = controller(y, t)
+            if trace_every and k % trace_every == 0:
+                trace.append((t, *u, *y, *p))
+            y = plant.step(dt, u).tolist()
+            t_end = t + dt
+            env = y + u + controller.refs + [t_end] + [params[n] for n in params_used]
+            j_inst = objective(*[env[i] for i in io])
+            if adapter is not None and t_c is None:
+                if not adapting:
+                    continue
+                adapter.observe(t_end, p, j_inst)
+                if adapter.converged or t_end >= latest_start - 1e-9:
+                    t_c = t_end
+                    p = adapter.best().tolist()
+                    for name, value in zip(adapted, p):
+                        controller.set(name, value)
+                    win_start, win_end = t_c, t_c + spec.eval_seconds
+                    converged = adapter.converged
+                continue
+            if win_start < t_end <= win_end + 1e-9:
+                j_sum += j_inst
+                n_window += 1
+            if t_end >= win_end - 1e-9:
+                break
+    except SimulationError as exc:
+        wall = time.perf_counter() - wall
+        log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
+        return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
+                             trace_names, trace, dict(zip(adapted, p)))
+    except (ArithmeticError, ValueError) as exc:
+        wall = time.perf_counter() - wall
+        reason = f"expression failed at t = {t:.6g} s: {exc}"
+        log.info("episode failed: %s", reason)
+        return EpisodeResult("failed", None, None, t, wall, reason, t, trace_names, trace, dict(zip(adapted, p)))
+    wall = time.perf_counter() - wall
+    t_final = t + dt
+    if trace_every:
+        trace.append((t_final, *u, *y, *p))
+    span = n_window * dt
+    J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
+    extra = {}
+    if adapter is not None:
+        mask = adapter.reduced_mask
+        extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
+                     optimum_variance=float(adapter.optimum_variance()),
+                     reduced_fraction=None if mask is None else float(mask.mean()),
+                     adapter_report=_surface_report(adapter, adapted))
+    if not span > 0:
+        return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
+                             trace_names, trace, **extra)
+    if not math.isfinite(J):
+        return EpisodeResult("failed", None, None, t_final, wall, f"the objective is not finite ({J})", None,
+                             trace_names, trace, **extra)
+    return EpisodeResult("ok", J, None, t_final, wall, "", None, trace_names, trace, **extra)

@@ -1,14 +1,30 @@
-"""A co-simulation FMU as a plant: ``reset(params)``, ``step(dt, inputs)``,
-``close()``.  The only module that talks to fmpy.
+"""An FMU as a plant: ``reset(params)``, ``step(dt, inputs)``, ``close()``.
+The only module that talks to fmpy.
 
-FMI 2.0 and FMI 3.0 co-simulation FMUs are supported.  Names are resolved
-once; each step makes one set, one doStep and one get call on the raw
-library functions (fmi2SetReal/fmi2DoStep/fmi2GetReal, or
-fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64) through preallocated ctypes
-buffers.  Every FMI status check goes through :func:`FMUPlant._check`, which
-turns a failed call into a :class:`~codesign.errors.SimulationError`
-carrying the function, status, last successful time (fmi2GetRealStatus, or
-fmi3DoStep's lastSuccessfulTime argument) and the FMU's log lines.
+FMI 2.0 and FMI 3.0 FMUs are supported, through either interface:
+
+* co-simulation: each step makes one set, one doStep and one get call on
+  the raw library functions (fmi2SetReal/fmi2DoStep/fmi2GetReal, or
+  fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64) through preallocated ctypes
+  buffers;
+* model exchange: the FMU's equations are integrated by SUNDIALS CVODE
+  (fmpy's bindings, :class:`fmpy.sundials.CVodeSolver`), restarted at each
+  communication point (the inputs are held over the step) and after every
+  event; state events (event indicators), time events (nextEventTime) and
+  step events (fmi2CompletedIntegratorStep) are handled as fmpy's own
+  simulate_fmu does.
+
+Names are resolved once: a name may be the FMU's, an element of an FMI 3.0
+array (``A[2,1]``, 1-based, row-major) or a codesign name mapped to either
+(``name_map``); values pass the unit conversion of :mod:`codesign.units`
+(none for the bundled BAT, whose units are SI).  Every FMI status check of
+the co-simulation hot path goes through :func:`FMUPlant._check`, which turns
+a failed call into a :class:`~codesign.errors.SimulationError` carrying the
+function, status, last successful time and the FMU's log lines.
+
+:func:`describe_fmu` reads what can be checked without loading the binary
+(the interfaces, the binary for this platform, the variables and units):
+scenarios check every name against it before the first episode.
 """
 from __future__ import annotations
 
@@ -19,6 +35,7 @@ import logging
 import math
 import os
 import pathlib
+import re
 import shutil
 import tempfile
 import zipfile
@@ -28,8 +45,10 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .errors import FMUError, SimulationError
+from .units import TypedUnit, typed_unit, unit_table
 
-__all__ = ["VariableInfo", "FMUPlant", "read_variables"]
+__all__ = ["VariableInfo", "VariableRef", "FMUDescription", "FMUPlant", "PlantSpec", "read_variables",
+           "describe_fmu", "resolve_name", "INTERFACES", "INTEGRATORS"]
 
 log = logging.getLogger(__name__)
 
@@ -40,11 +59,19 @@ FMI2_TERMINATED = 3
 # the ones that can be set and read by name (also FMI 3.0 Float32).
 FLOAT64_TYPES = ("Real", "Float64")
 FLOAT_TYPES = FLOAT64_TYPES + ("Float32",)
+INTERFACES = ("co_simulation", "model_exchange")
+INTEGRATORS = ("cvode",)
+ME_TOLERANCE = 1e-8  # default relative tolerance of CVODE over a model-exchange FMU
+_ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\s*\d+\s*(?:,\s*\d+\s*)*)\]$")
 
 
 @dataclass(frozen=True)
 class VariableInfo:
-    """One FMU variable as declared in modelDescription.xml."""
+    """One FMU variable as declared in modelDescription.xml.
+
+    ``shape`` is () for a scalar; an FMI 3.0 array has its dimensions there,
+    ``start`` None and its start values (row-major) in ``start_values``.
+    """
     name: str
     value_reference: int
     type: str
@@ -56,6 +83,13 @@ class VariableInfo:
     max: float | None
     unit: str | None
     description: str
+    shape: tuple = ()
+    start_values: tuple | None = None
+    display_unit: str | None = None
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape)) if self.shape else 1
 
     @property
     def settable_before_init(self) -> bool:
@@ -65,6 +99,45 @@ class VariableInfo:
         if self.causality == "parameter":
             return self.variability in ("fixed", "tunable")
         return self.causality == "input" or (self.initial == "exact" and self.causality != "calculatedParameter")
+
+
+@dataclass(frozen=True)
+class VariableRef:
+    """A name resolved against the FMU: the variable, the flat (row-major)
+    element index for an array element (None for a scalar or a whole
+    array), and the unit conversion."""
+    name: str
+    info: VariableInfo
+    index: int | None
+    unit: TypedUnit
+
+    @property
+    def fmu_name(self) -> str:
+        if self.index is None:
+            return self.info.name
+        idx = np.unravel_index(self.index, self.info.shape)
+        return f"{self.info.name}[{','.join(str(i + 1) for i in idx)}]"
+
+    @property
+    def scalar(self) -> bool:
+        return self.index is not None or not self.info.shape
+
+    def fmu_value(self, q):
+        """An internal value (or sequence of them) in the FMU's unit."""
+        if self.unit.identity:
+            return q
+        if isinstance(q, (list, tuple, np.ndarray)):
+            return [self.unit.to_fmu(float(v)) for v in q]
+        return self.unit.to_fmu(q)
+
+    def start(self):
+        """The declared start value of this scalar or element, in internal units (None if none)."""
+        info = self.info
+        if self.index is not None:
+            value = None if info.start_values is None else info.start_values[self.index]
+        else:
+            value = info.start
+        return None if value is None else self.unit.from_fmu(value)
 
 
 def _open_model_description(path: pathlib.Path):
@@ -87,68 +160,224 @@ def read_variables(path) -> dict[str, VariableInfo]:
 
 
 def _variable_info(md, v) -> VariableInfo:
-    unit = v.unit if v.unit else (v.declaredType.unit if v.declaredType is not None else None)
+    declared = v.declaredType
+    unit = v.unit if v.unit else (declared.unit if declared is not None else None)
+    display = v.displayUnit if v.displayUnit else (declared.displayUnit if declared is not None else None)
 
     def num(x):
         return None if x is None or x == "" else float(x)
 
-    return VariableInfo(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial,
-                        num(v.start) if v.type in ("Real", "Float64", "Float32", "Integer") else None,
-                        num(v.min), num(v.max), unit, v.description or "")
+    numeric = v.type in ("Real", "Float64", "Float32", "Integer") or v.type.startswith(("Int", "UInt"))
+    shape = tuple(v.shape or ())
+    start, start_values = None, None
+    if numeric and v.start not in (None, ""):
+        if shape:
+            values = tuple(float(s) for s in str(v.start).split())
+            n = int(np.prod(shape))
+            start_values = values * n if len(values) == 1 else values  # one start value for all elements
+        else:
+            start = num(v.start)
+    lo, hi = (num(v.min), num(v.max)) if numeric else (None, None)
+    return VariableInfo(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, start, lo, hi,
+                        unit, v.description or "", shape, start_values, display)
+
+
+def resolve_name(variables: Mapping[str, VariableInfo], fmu_name: str):
+    """(VariableInfo, flat element index or None) for an FMU name or an FMI
+    3.0 array element ``A[i,j]`` (1-based, row-major); None if neither."""
+    info = variables.get(fmu_name)
+    if info is not None:
+        return info, None
+    m = _ELEMENT.match(fmu_name)
+    if not m:
+        return None
+    info = variables.get(m.group("base").strip())
+    if info is None or not info.shape:
+        return None
+    idx = tuple(int(i) - 1 for i in m.group("index").split(","))
+    if len(idx) != len(info.shape) or any(not 0 <= i < n for i, n in zip(idx, info.shape)):
+        raise FMUError(f"{fmu_name}: index out of range for {info.name} of shape "
+                       f"{'x'.join(map(str, info.shape))} (indices start at 1)")
+    return info, int(np.ravel_multi_index(idx, info.shape))
+
+
+@dataclass
+class FMUDescription:
+    """What is known of an FMU without loading its binary."""
+    path: pathlib.Path
+    model_description: object
+    fmi_version: int
+    variables: dict
+    units: dict
+    interfaces: tuple        # of INTERFACES the FMU declares
+    binaries: dict           # interface -> path of this platform's binary inside the zip
+    platforms: tuple         # binary folders present (win64, x86_64-linux, ...), "c-code" for sources
+
+    def interface_for(self, interface: str | None = None, integrator: str | None = None) -> str:
+        """The interface a plant uses, or FMUError saying why none fits.
+
+        Co-simulation unless model exchange is asked for (``interface =
+        "model_exchange"``, or an ``integrator``)."""
+        if interface is not None and interface not in INTERFACES:
+            raise FMUError(f"{self.path}: interface {interface!r} is not one of {', '.join(INTERFACES)}")
+        if integrator is not None and integrator not in INTEGRATORS:
+            raise FMUError(f"{self.path}: integrator {integrator!r} is not one of {', '.join(INTEGRATORS)}")
+        if interface == "co_simulation" and integrator is not None:
+            raise FMUError(f"{self.path}: an integrator ({integrator}) is for model exchange; "
+                           "a co-simulation FMU integrates itself")
+        chosen = interface or ("model_exchange" if integrator else "co_simulation")
+        if chosen not in self.interfaces:
+            if chosen == "co_simulation":
+                hint = ("the FMU supports model exchange only: choose an integrator in the scenario "
+                        "([plant] interface = \"model_exchange\" and integrator = \"cvode\")"
+                        if "model_exchange" in self.interfaces else "the FMU declares neither interface")
+                raise FMUError(f"{self.path}: co-simulation required but the FMU has no co-simulation "
+                               f"interface; {hint}")
+            raise FMUError(f"{self.path}: model exchange requested but the FMU has no model-exchange interface "
+                           "(it is co-simulation only: leave out [plant] interface and integrator)")
+        if chosen not in self.binaries:
+            from fmpy import platform, platform_tuple
+
+            here = platform_tuple if self.fmi_version == 3 else platform
+            raise FMUError(f"{self.path}: no binary for this platform ({here}); the FMU has: "
+                           f"{', '.join(self.platforms) or 'none'}")
+        return chosen
+
+    def typed_unit(self, info: VariableInfo, requested: str | None = None) -> TypedUnit:
+        try:
+            return typed_unit(self.units, info.unit, requested, info.display_unit)
+        except ValueError as exc:
+            raise FMUError(f"{info.name}: {exc}") from None
+
+    def resolve(self, name: str, fmu_name: str | None = None, unit: str | None = None) -> VariableRef:
+        """A codesign name (mapped to ``fmu_name``, default itself) resolved
+        to the FMU's variable, with its typed unit."""
+        fmu_name = fmu_name or name
+        found = resolve_name(self.variables, fmu_name)
+        if found is None:
+            raise FMUError(f"{self.path}: no variable named {fmu_name!r}")
+        info, index = found
+        return VariableRef(name, info, index, self.typed_unit(info, unit))
+
+
+def describe_fmu(path) -> FMUDescription:
+    """Reads an FMU's model description and its zip listing (FMUError if it
+    is missing, not a zip or not an FMU)."""
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    path = pathlib.Path(path)
+    md = _open_model_description(path)
+    if md.fmiVersion == "2.0":
+        version = 2
+    elif md.fmiVersion.startswith("3."):
+        version = 3
+    else:
+        raise FMUError(f"{path}: FMI {md.fmiVersion} FMUs are not supported (FMI 2.0 and 3.0 are)")
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+    here = platform_tuple if version == 3 else platform
+    interfaces, binaries = [], {}
+    for kind, element in (("co_simulation", md.coSimulation), ("model_exchange", md.modelExchange)):
+        if element is None:
+            continue
+        interfaces.append(kind)
+        binary = f"binaries/{here}/{element.modelIdentifier}{sharedLibraryExtension}"
+        if binary in names:
+            binaries[kind] = binary
+    platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
+                        and not n.endswith("/")})
+    if any(n.startswith("sources/") and n.endswith(".c") for n in names):
+        platforms.append("c-code (sources only: not compiled by codesign)")
+    variables = {v.name: _variable_info(md, v) for v in md.modelVariables}
+    return FMUDescription(path, md, version, variables, unit_table(md), tuple(interfaces), binaries,
+                          tuple(platforms))
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """How an episode opens its FMU (picklable, hashable): the interface and
+    integrator, the tolerance, and the scenario's name map and typed units
+    as (name, value) pairs.  The default is the plain co-simulation FMU with
+    its own names in SI."""
+    interface: str | None = None
+    integrator: str | None = None
+    tolerance: float | None = None
+    name_map: tuple = ()
+    units: tuple = ()
+
+    def kwargs(self) -> dict:
+        """FMUPlant keyword arguments."""
+        return {"interface": self.interface, "integrator": self.integrator, "tolerance": self.tolerance,
+                "name_map": dict(self.name_map), "units": dict(self.units)}
+
+
+class _NoInput:
+    """fmpy's CVodeSolver calls input.apply(t) in its root function; the
+    plant sets its inputs itself, once per communication step."""
+
+    def apply(self, *args, **kwargs):
+        pass
 
 
 class FMUPlant:
-    """A co-simulation FMU stepped by the caller.
+    """An FMU stepped by the caller.
 
     Parameters
     ----------
     path : path-like
         The .fmu file.
     inputs, outputs : sequence of str
-        Variables written before and read after every step, in this order.
+        Variables written before and read after every step, in this order:
+        FMU names, FMI 3.0 array elements (``A[1,2]``) or keys of ``name_map``.
     instance_name : str
         FMI instance name (appears in the FMU's log).
     tolerance : float, optional
-        Relative tolerance passed to fmi2SetupExperiment or fmi3EnterInitializationMode.
+        Relative tolerance passed to fmi2SetupExperiment or
+        fmi3EnterInitializationMode, and CVODE's (model exchange; default:
+        ME_TOLERANCE, or the FMU's default experiment if that is tighter).
     log_lines : int
         How many of the FMU's most recent log lines to keep.
+    interface : {'co_simulation', 'model_exchange'}, optional
+        Default: co-simulation (model exchange when an integrator is given).
+    integrator : {'cvode'}, optional
+        The model-exchange integrator.
+    name_map : mapping, optional
+        codesign name -> FMU name (or array element).
+    units : mapping, optional
+        name -> typed unit of that variable (default: SI, angles in degrees;
+        :func:`codesign.units.typed_unit`).  Values in and out of the plant
+        are internal values (``factor * typed``).
     """
 
     def __init__(self, path, inputs: Sequence[str] = (), outputs: Sequence[str] = (), *,
-                 instance_name: str = "plant", tolerance: float | None = None, log_lines: int = 200):
-        from fmpy import platform, supported_platforms
-
+                 instance_name: str = "plant", tolerance: float | None = None, log_lines: int = 200,
+                 interface: str | None = None, integrator: str | None = None,
+                 name_map: Mapping[str, str] | None = None, units: Mapping[str, str] | None = None):
         self.path = pathlib.Path(path)
-        self.model_description = md = _open_model_description(self.path)
-        if md.fmiVersion == "2.0":
-            self.fmi_version = 2
-        elif md.fmiVersion.startswith("3."):
-            self.fmi_version = 3
-        else:
-            raise FMUError(f"{self.path}: FMI {md.fmiVersion} FMUs are not supported by this plant adapter "
-                           "(FMI 2.0 and 3.0 co-simulation are)")
-        if md.coSimulation is None:
-            raise FMUError(f"{self.path}: the FMU has no co-simulation interface "
-                           "(model exchange only)")
-        platforms = supported_platforms(str(self.path))
-        if platform not in platforms:
-            raise FMUError(f"{self.path}: no binary for this platform ({platform}); "
-                           f"the FMU has: {', '.join(platforms) or 'none'}")
-        self.variables = {v.name: _variable_info(md, v) for v in md.modelVariables}
+        self.description = desc = describe_fmu(self.path)
+        self.model_description = md = desc.model_description
+        self.fmi_version = desc.fmi_version
+        self.interface = desc.interface_for(interface, integrator)
+        self.integrator = integrator or ("cvode" if self.interface == "model_exchange" else None)
+        self.variables = desc.variables
+        self.name_map = dict(name_map or {})
+        self.units = dict(units or {})
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
-        self._in_vr = self._real_refs(self.input_names, ("input",), "input")
-        self._out_vr = self._real_refs(self.output_names, ("output", "local", "parameter", "calculatedParameter", "input",
-                                                           "independent"), "output")
-        self._in_val = (ctypes.c_double * len(self.input_names))()
-        self._out_val = (ctypes.c_double * len(self.output_names))()
-        self._inputs = np.ctypeslib.as_array(self._in_val) if self.input_names else np.zeros(0)
-        self._outputs = np.ctypeslib.as_array(self._out_val) if self.output_names else np.zeros(0)
+        self._in_refs = [self._io_ref(n, ("input",), "input") for n in self.input_names]
+        self._out_refs = [self._io_ref(n, ("output", "local", "parameter", "calculatedParameter", "input",
+                                           "independent"), "output") for n in self.output_names]
+        self._in_vr, self._in_val, in_pos, self._in_fixed = self._buffers(self._in_refs)
+        self._out_vr, self._out_val, out_pos, _ = self._buffers(self._out_refs)
+        self._inputs = np.ctypeslib.as_array(self._in_val) if len(self._in_val) else np.zeros(0)
+        self._outputs = np.ctypeslib.as_array(self._out_val) if len(self._out_val) else np.zeros(0)
+        self._setup_conversions(in_pos, out_pos)
         self.tolerance = tolerance
         self.log = collections.deque(maxlen=log_lines)
         self.time = 0.0
         self._initialized = False
         self._fmu = None
+        self._solver = None
         self._unzip_dir = tempfile.mkdtemp(prefix="codesign-fmu-")
         try:
             self._instantiate(instance_name)
@@ -158,20 +387,73 @@ class FMUPlant:
 
     # -- set-up -------------------------------------------------------------
 
-    def _real_refs(self, names, causalities, role):
-        refs = []
-        for name in names:
-            info = self.variables.get(name)
-            if info is None:
-                raise FMUError(f"{self.path}: no variable named {name!r} (wanted as {role})")
-            if info.type not in FLOAT64_TYPES:
-                raise FMUError(f"{self.path}: {name} is of type {info.type}, expected "
-                               f"{'Float64' if self.fmi_version == 3 else 'Real'}")
-            if info.causality not in causalities:
-                raise FMUError(f"{self.path}: {name} has causality {info.causality!r}; "
-                               f"an {role} must have causality {' or '.join(causalities)}")
-            refs.append(info.value_reference)
-        return (ctypes.c_uint * len(refs))(*refs)
+    def resolve(self, name: str) -> VariableRef:
+        """A name (codesign, FMU or array element) resolved to the FMU's variable."""
+        try:
+            return self.description.resolve(name, self.name_map.get(name), self.units.get(name))
+        except FMUError as exc:
+            text = str(exc)
+            if name in self.name_map and text.startswith(f"{self.path}: "):
+                text = text + f" (mapped from {name!r})"
+            raise FMUError(text if text.startswith(str(self.path)) else f"{self.path}: {text}") from None
+
+    def _io_ref(self, name, causalities, role):
+        ref = self.resolve(name)
+        info = ref.info
+        if info.type not in FLOAT64_TYPES:
+            raise FMUError(f"{self.path}: {info.name} is of type {info.type}, expected "
+                           f"{'Float64' if self.fmi_version == 3 else 'Real'}")
+        if info.causality not in causalities:
+            raise FMUError(f"{self.path}: {info.name} has causality {info.causality!r}; "
+                           f"an {role} must have causality {' or '.join(causalities)}")
+        if not ref.scalar:
+            raise FMUError(f"{self.path}: {info.name} is an array of shape {'x'.join(map(str, info.shape))}; "
+                           f"an {role} is a scalar or one element ({info.name}[1{',1' * (len(info.shape) - 1)}])")
+        return ref
+
+    def _buffers(self, refs):
+        """Value references of one get/set call, its value buffer, each
+        name's position in the buffer and the buffer's start values (FMI
+        3.0 arrays are transferred whole; FMI 2.0 one value per name)."""
+        if self.fmi_version == 2 or all(not r.info.shape for r in refs) and \
+                len({r.info.value_reference for r in refs}) == len(refs):
+            vrs = [r.info.value_reference for r in refs]
+            positions = list(range(len(refs)))
+            fixed = [r.info.start if r.info.start is not None else 0.0 for r in refs]
+        else:
+            order, offset, fixed = [], {}, []
+            for r in refs:
+                vr = r.info.value_reference
+                if vr not in offset:
+                    offset[vr] = len(fixed)
+                    order.append(vr)
+                    start = r.info.start_values if r.info.shape else (r.info.start,)
+                    fixed.extend(0.0 if s is None else s for s in (start or (None,) * r.info.size))
+            vrs = order
+            positions = [offset[r.info.value_reference] + (r.index or 0) for r in refs]
+        return ((ctypes.c_uint * len(vrs))(*vrs), (ctypes.c_double * len(fixed))(*fixed), positions,
+                np.array(fixed, dtype=float))
+
+    def _setup_conversions(self, in_pos, out_pos):
+        """Scatter/gather and unit conversion of the inputs and outputs:
+        none (the plain hot path) when every name fills its own buffer slot
+        in order and every unit conversion is the identity."""
+        in_plain = in_pos == list(range(len(self._inputs))) and all(r.unit.identity for r in self._in_refs)
+        out_plain = out_pos == list(range(len(self._outputs))) and all(r.unit.identity for r in self._out_refs)
+        self._in_pos = np.array(in_pos, dtype=int)
+        self._out_pos = np.array(out_pos, dtype=int)
+        self._in_scale = np.array([r.unit.scale for r in self._in_refs])
+        self._in_shift = np.array([r.unit.shift for r in self._in_refs])
+        self._out_scale = np.array([1.0 / r.unit.scale for r in self._out_refs])
+        self._out_shift = np.array([-r.unit.shift / r.unit.scale for r in self._out_refs])
+        self._converted = np.zeros(len(self._out_refs))
+        self._plain_io = in_plain and out_plain
+        if not self._plain_io:
+            self.read = self._read_converted
+        if self.interface == "model_exchange":
+            self.step = self._step_me
+        elif not self._plain_io:
+            self.step = self._step_converted
 
     def _log_line(self, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
@@ -187,22 +469,28 @@ class FMUPlant:
         else:
             self._instantiate2(instance_name)
         # the hot path: raw library calls with their arguments bound once
-        n_in, n_out = len(self._in_val), len(self._out_val)
+        n_in, n_out = len(self._in_vr), len(self._out_vr)
+        v_in, v_out = len(self._in_val), len(self._out_val)
         if self.fmi_version == 3:
-            self._set_inputs = functools.partial(self._set_real, self._c, self._in_vr, n_in, self._in_val, n_in)
-            self._get_outputs = functools.partial(self._get_real, self._c, self._out_vr, n_out, self._out_val, n_out)
+            self._set_inputs = functools.partial(self._set_real, self._c, self._in_vr, n_in, self._in_val, v_in)
+            self._get_outputs = functools.partial(self._get_real, self._c, self._out_vr, n_out, self._out_val, v_out)
         else:
             self._set_inputs = functools.partial(self._set_real, self._c, self._in_vr, n_in, self._in_val)
             self._get_outputs = functools.partial(self._get_real, self._c, self._out_vr, n_out, self._out_val)
 
+    def _element(self):
+        md = self.model_description
+        return md.modelExchange if self.interface == "model_exchange" else md.coSimulation
+
     def _instantiate2(self, instance_name):
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
+        from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
             fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy import calloc, free
 
         md = self.model_description
-        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        cls = FMU2Model if self.interface == "model_exchange" else FMU2Slave
+        self._fmu = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
+                        modelIdentifier=self._element().modelIdentifier, instanceName=instance_name)
 
         def logger(env, name, status, category, message):
             self._log_line(status, category, message)
@@ -224,28 +512,33 @@ class FMUPlant:
                                   "fmi2Instantiate", 3, 0.0, self.log) from exc
         dll = self._fmu.dll
         self._c = self._fmu.component
-        self._set_real, self._get_real, self._do_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        self._set_real, self._get_real = dll.fmi2SetReal, dll.fmi2GetReal
+        self._do_step = dll.fmi2DoStep if self.interface == "co_simulation" else None
         self._set_name, self._get_name = "fmi2SetReal", "fmi2GetReal"
 
     def _instantiate3(self, instance_name):
-        from fmpy.fmi3 import FMU3Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         md = self.model_description
-        self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        me = self.interface == "model_exchange"
+        cls = FMU3Model if me else FMU3Slave
+        self._fmu = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
+                        modelIdentifier=self._element().modelIdentifier, instanceName=instance_name)
 
         def log_message(env, status, category, message):  # fmi3LogMessageCallback: the message is formatted
             self._log_line(status, category, message)
 
         self._callbacks = (log_message,)
+        function = "fmi3InstantiateModelExchange" if me else "fmi3InstantiateCoSimulation"
         try:
             self._fmu.instantiate(logMessage=log_message)  # fmpy keeps the ctypes callback alive
         except Exception as exc:
-            raise SimulationError(f"{self.path}: fmi3InstantiateCoSimulation failed: {self._log_tail()}",
-                                  "fmi3InstantiateCoSimulation", 3, 0.0, self.log) from exc
+            raise SimulationError(f"{self.path}: {function} failed: {self._log_tail()}",
+                                  function, 3, 0.0, self.log) from exc
         dll = self._fmu.dll
         self._c = self._fmu.component
-        self._set_real, self._get_real, self._do_step = dll.fmi3SetFloat64, dll.fmi3GetFloat64, dll.fmi3DoStep
+        self._set_real, self._get_real = dll.fmi3SetFloat64, dll.fmi3GetFloat64
+        self._do_step = None if me else dll.fmi3DoStep
         self._set_name, self._get_name = "fmi3SetFloat64", "fmi3GetFloat64"
         # fmi3DoStep's output arguments, passed by reference on every step
         self._event_handling_needed = ctypes.c_bool(False)
@@ -275,24 +568,57 @@ class FMUPlant:
             raise SimulationError(f"{function} returned {label} at t = {t:.6g} s: {self._log_tail()}",
                                   function, status, t, self.log)
 
+    def _parameter_refs(self, values: Mapping[str, object]):
+        refs = []
+        for name in values:
+            refs.append(self.resolve(name))
+        return refs
+
     def check_values(self, values: Mapping[str, float]):
         """Raises FMUError unless every name may be set before initialization
-        and every value lies inside the declared [min, max]."""
-        for name, value in values.items():
-            info = self.variables.get(name)
-            if info is None:
-                raise FMUError(f"{self.path}: no variable named {name!r}")
+        and every value lies inside the declared [min, max].  Values are
+        internal (for the BAT: SI); a whole FMI 3.0 array takes a sequence."""
+        for ref, value in zip(self._parameter_refs(values), values.values()):
+            info, name = ref.info, ref.name
             if not info.settable_before_init:
                 raise FMUError(f"{self.path}: {name} ({info.causality}, {info.variability}) cannot be set")
             if info.type not in FLOAT_TYPES:
                 raise FMUError(f"{self.path}: {name} is of type {info.type}; only "
                                f"{'Float64 and Float32' if self.fmi_version == 3 else 'Real'} values are set")
-            value = float(value)
-            if not math.isfinite(value):
-                raise FMUError(f"{self.path}: {name} = {value} is not finite")
-            if (info.min is not None and value < info.min) or (info.max is not None and value > info.max):
-                raise FMUError(f"{self.path}: {name} = {value:g} is outside its declared range "
-                               f"[{info.min:g}, {info.max:g}] {info.unit or ''}".rstrip())
+            items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+            if ref.scalar and len(items) != 1 or not ref.scalar and len(items) != info.size:
+                raise FMUError(f"{self.path}: {name} takes {1 if ref.scalar else info.size} values, "
+                               f"got {len(items)}")
+            for v in items:
+                v = float(v)
+                f = ref.unit.to_fmu(v)
+                if not math.isfinite(v):
+                    raise FMUError(f"{self.path}: {name} = {v} is not finite")
+                if (info.min is not None and f < info.min) or (info.max is not None and f > info.max):
+                    u = ref.unit
+                    lo = "-inf" if info.min is None else f"{u.from_internal(u.from_fmu(info.min)):g}"
+                    hi = "inf" if info.max is None else f"{u.from_internal(u.from_fmu(info.max)):g}"
+                    raise FMUError(f"{self.path}: {name} = {u.from_internal(v):g} is outside its declared range "
+                                   f"[{lo}, {hi}] {u.name or ''}".rstrip())
+
+    def _fmu_assignments(self, parameters: Mapping[str, object]):
+        """{(type, value reference): list of FMU values}: whole arrays, with
+        the elements not given at their start values."""
+        out = {}
+        for ref, value in zip(self._parameter_refs(parameters), parameters.values()):
+            info = ref.info
+            key = (info.type, info.value_reference)
+            if not info.shape:
+                out[key] = [float(ref.fmu_value(float(value)))]
+                continue
+            current = out.get(key)
+            if current is None:
+                current = out[key] = list(info.start_values or (0.0,) * info.size)
+            if ref.index is None:
+                current[:] = [float(v) for v in ref.fmu_value([float(v) for v in value])]
+            else:
+                current[ref.index] = float(ref.fmu_value(float(value)))
+        return out
 
     # -- episode interface --------------------------------------------------
 
@@ -308,36 +634,38 @@ class FMUPlant:
         if check_ranges:
             self.check_values(parameters)
         else:
-            for name in parameters:
-                if name not in self.variables:
-                    raise FMUError(f"{self.path}: no variable named {name!r}")
+            self._parameter_refs(parameters)
+        assignments = self._fmu_assignments(parameters)
         self.log.clear()
         fmu = self._fmu
+        me = self.interface == "model_exchange"
         try:
             if self._initialized:
                 fmu.reset()
             self._initialized = True
             if self.fmi_version == 3:
                 fmu.enterInitializationMode(tolerance=self.tolerance, startTime=start_time)
-                float32 = {n: v for n, v in parameters.items() if self.variables[n].type == "Float32"}
-                float64 = {n: v for n, v in parameters.items() if n not in float32}
-                if float32:
-                    fmu.setFloat32([self.variables[n].value_reference for n in float32],
-                                   [float(v) for v in float32.values()])
-                if float64:
-                    fmu.setFloat64([self.variables[n].value_reference for n in float64],
-                                   [float(v) for v in float64.values()])
+                for typ, setter in (("Float32", fmu.setFloat32), ("Float64", fmu.setFloat64)):
+                    refs = [vr for (t, vr) in assignments if t == typ]
+                    if refs:
+                        setter(refs, [v for (t, _), vals in assignments.items() if t == typ for v in vals])
             else:
                 fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
                 fmu.enterInitializationMode()
-                if parameters:
-                    refs = [self.variables[n].value_reference for n in parameters]
-                    fmu.setReal(refs, [float(v) for v in parameters.values()])
+                if assignments:
+                    fmu.setReal([vr for _, vr in assignments], [vals[0] for vals in assignments.values()])
+            if len(self._inputs):
+                self._inputs[:] = self._in_fixed  # FMI 3.0 arrays: the elements not driven keep their start
             fmu.exitInitializationMode()
+            if me:
+                self.time = start_time
+                self._event_iteration(enter=False)
+                fmu.enterContinuousTimeMode()
+                self._start_integrator(start_time)
         except SimulationError:
             raise
         except Exception as exc:
-            raise SimulationError(f"{self.path}: initialization failed: {self._log_tail()}",
+            raise SimulationError(f"{self.path}: initialization failed: {exc}: {self._log_tail()}",
                                   getattr(exc, "function", "initialization"), getattr(exc, "status", 3),
                                   start_time, self.log) from exc
         self.time = start_time
@@ -363,29 +691,160 @@ class FMUPlant:
         self.time += dt
         out = self.read()
         if not np.all(np.isfinite(out)):
-            bad = [n for n, v in zip(self.output_names, out) if not math.isfinite(v)]
-            raise SimulationError(f"outputs stopped being finite at t = {self.time:.6g} s: {', '.join(bad)}",
-                                  "outputs", 0, self.time - dt, self.log)
+            self._not_finite(out, dt)
         return out
 
+    def _not_finite(self, out, dt):
+        bad = [n for n, v in zip(self.output_names, out) if not math.isfinite(v)]
+        raise SimulationError(f"outputs stopped being finite at t = {self.time:.6g} s: {', '.join(bad)}",
+                              "outputs", 0, self.time - dt, self.log)
+
+    # -- inputs and outputs through names, arrays and units ------------------
+
+    def _write_inputs(self, inputs):
+        if self._plain_io:
+            self._inputs[:] = inputs
+        else:
+            self._inputs[self._in_pos] = np.asarray(inputs, dtype=float) * self._in_scale + self._in_shift
+        self._check(self._set_name, self._set_inputs())
+
+    def _read_converted(self) -> np.ndarray:
+        """The outputs in internal units, gathered from whole FMI 3.0 arrays."""
+        if self.output_names:
+            self._check(self._get_name, self._get_outputs())
+            np.multiply(self._outputs[self._out_pos], self._out_scale, out=self._converted)
+            self._converted += self._out_shift
+        return self._converted
+
+    def _step_converted(self, dt: float, inputs=None) -> np.ndarray:
+        """step() for plants whose names need arrays or unit conversions."""
+        if inputs is not None:
+            self._write_inputs(inputs)
+        if self.fmi_version == 3:
+            self._last_successful_time.value = self.time
+            self._check("fmi3DoStep", self._do_step(self._c, self.time, dt, True, *self._step_outputs))
+        else:
+            self._check("fmi2DoStep", self._do_step(self._c, ctypes.c_double(self.time), ctypes.c_double(dt), 1))
+        self.time += dt
+        out = self.read()
+        if not np.all(np.isfinite(out)):
+            self._not_finite(out, dt)
+        return out
+
+    # -- model exchange -------------------------------------------------------
+
+    def _start_integrator(self, start_time):
+        """CVODE over the FMU's states (created once, re-initialised per episode)."""
+        md, fmu = self.model_description, self._fmu
+        if self._solver is None:
+            from fmpy.sundials import CVodeSolver
+
+            tol = self.tolerance
+            if tol is None:  # the integrator restarts at every sample: tighter than a whole-run default
+                dflt = md.defaultExperiment
+                tol = min(float(dflt.tolerance) if dflt is not None and dflt.tolerance else 1.0, ME_TOLERANCE)
+            self._rtol = tol
+            self._solver = CVodeSolver(
+                nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
+                get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+                get_dx=fmu.getContinuousStateDerivatives if self.fmi_version == 3 else fmu.getDerivatives,
+                get_z=fmu.getEventIndicators, get_nominals=fmu.getNominalsOfContinuousStates,
+                set_time=fmu.setTime, input=_NoInput(), startTime=start_time, relativeTolerance=tol,
+                maxNumSteps=5000)
+            self._needs_completed = bool(self._element().needsCompletedIntegratorStep)
+            self._discrete_inputs = any(r.info.variability == "discrete" for r in self._in_refs)
+        else:
+            self._solver.reset(start_time)
+
+    def _event_iteration(self, enter=True):
+        """Event mode until the discrete states settle (fmi2NewDiscreteStates /
+        fmi3UpdateDiscreteStates); remembers the next time event."""
+        fmu = self._fmu
+        if enter:
+            fmu.enterEventMode()
+        update = fmu.updateDiscreteStates if self.fmi_version == 3 else fmu.newDiscreteStates
+        needed, rounds = True, 0
+        while needed:
+            needed, terminate, _, _, next_defined, next_time = update()
+            rounds += 1
+            if terminate:
+                raise SimulationError(f"the FMU requested termination at t = {self.time:.6g} s: {self._log_tail()}",
+                                      "fmi2NewDiscreteStates" if self.fmi_version == 2 else "fmi3UpdateDiscreteStates",
+                                      0, self.time, self.log)
+            if rounds > 1000:
+                raise SimulationError(f"event iteration did not settle at t = {self.time:.6g} s",
+                                      "event iteration", 3, self.time, self.log)
+        self._next_event = float(next_time) if next_defined else None
+
+    def _step_me(self, dt: float, inputs=None) -> np.ndarray:
+        """One communication step of a model-exchange FMU: inputs held over
+        [t, t + dt], CVODE from t to t + dt stopping at time events, state
+        events and step events, each followed by an event iteration and a
+        restart of the integrator."""
+        fmu, solver = self._fmu, self._solver
+        t = self.time
+        t_end = t + dt
+        eps = 1e-12 * max(1.0, abs(t_end))
+        try:
+            if inputs is not None:
+                if self._discrete_inputs:
+                    fmu.enterEventMode()
+                    self._write_inputs(inputs)
+                    self._event_iteration(enter=False)
+                    fmu.enterContinuousTimeMode()
+                else:
+                    self._write_inputs(inputs)
+            solver.reset(t)  # the inputs jumped: restart from the current state
+            while t < t_end - eps:
+                t_next = t_end
+                if self._next_event is not None and t - eps < self._next_event < t_end - eps:
+                    t_next = self._next_event
+                state_event, _, t = solver.step(t, t_next)
+                fmu.setTime(t)
+                self.time = t
+                step_event = False
+                if self._needs_completed:
+                    step_event, terminate = fmu.completedIntegratorStep()
+                    if terminate:
+                        raise SimulationError(f"the FMU requested termination at t = {t:.6g} s: {self._log_tail()}",
+                                              "completedIntegratorStep", 0, t, self.log)
+                time_event = self._next_event is not None and abs(t - self._next_event) <= eps + 1e-9 * dt
+                if state_event or time_event or step_event:
+                    self._event_iteration()
+                    fmu.enterContinuousTimeMode()
+                    solver.reset(t)
+        except SimulationError:
+            raise
+        except Exception as exc:
+            function = getattr(exc, "function", None) or "CVode"
+            status = getattr(exc, "status", 3)
+            raise SimulationError(f"{function} failed at t = {t:.6g} s: {exc}: {self._log_tail()}",
+                                  function, status, t, self.log) from exc
+        self.time = t_end
+        out = self.read()
+        if not np.all(np.isfinite(out)):
+            self._not_finite(out, dt)
+        return out
+
+    # -- other access -------------------------------------------------------
+
     def get(self, names: Sequence[str]) -> np.ndarray:
-        """Any Real (FMI 3: Float64 or Float32) variables by name (slow path, for set-up and reports)."""
-        refs = []
-        for n in names:
-            if n not in self.variables:
-                raise FMUError(f"{self.path}: no variable named {n!r}")
-            refs.append(self.variables[n].value_reference)
-        if self.fmi_version == 2:
-            return np.array(self._fmu.getReal(refs))
-        other = [n for n in names if self.variables[n].type not in FLOAT_TYPES]
+        """Any Real (FMI 3: Float64 or Float32) scalars or array elements by
+        name, in internal units (slow path, for set-up and reports)."""
+        refs = [self.resolve(n) for n in names]
+        other = [r.name for r in refs if r.info.type not in FLOAT_TYPES]
         if other:
-            raise FMUError(f"{self.path}: {', '.join(other)} not of type Float64 or Float32")
+            raise FMUError(f"{self.path}: {', '.join(other)} not of type "
+                           f"{'Float64 or Float32' if self.fmi_version == 3 else 'Real'}")
         values = np.empty(len(refs))
-        for typ, getter in (("Float64", self._fmu.getFloat64), ("Float32", self._fmu.getFloat32)):
-            idx = [i for i, n in enumerate(names) if self.variables[n].type == typ]
-            if idx:
-                values[idx] = getter([refs[i] for i in idx])
-        return values
+        if self.fmi_version == 2:
+            values[:] = self._fmu.getReal([r.info.value_reference for r in refs])
+        else:
+            for i, r in enumerate(refs):
+                getter = self._fmu.getFloat64 if r.info.type == "Float64" else self._fmu.getFloat32
+                whole = getter([r.info.value_reference], r.info.size)
+                values[i] = whole[r.index or 0]
+        return np.array([r.unit.from_fmu(v) for r, v in zip(refs, values)])
 
     def save_state(self):
         """An opaque FMU state (requires canGetAndSetFMUstate / canGetAndSetFMUState)."""
@@ -405,6 +864,7 @@ class FMUPlant:
 
     def close(self):
         """Frees the instance and removes the extracted files."""
+        self._solver = None
         if self._fmu is not None:
             try:
                 self._fmu.freeInstance()

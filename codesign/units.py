@@ -1,0 +1,170 @@
+"""Units of FMU variables: the FMU's unit definitions (FMI 2.0/3.0
+``UnitDefinitions``: base-unit exponents, factor and offset, display units)
+and the conversion between the value a user types in a scenario and the
+value the FMU receives.
+
+Three numbers describe one variable (docs/vendor_fmus.md):
+
+* the typed value ``t``, in the *typed unit* (default: the SI unit of the
+  FMU's unit, with angles in degrees; a scenario may name another one);
+* the internal value ``q = factor * t`` that codesign computes with (SI,
+  except that a typed unit with an offset, such as degC, keeps it:
+  ``SI = q + offset``);
+* the FMU value ``f = scale * q + shift``, in the FMU's declared unit.
+
+A value in SI is ``factor_U * f + offset_U`` for an FMU unit U
+(``BaseUnit`` factor and offset), and a display unit D of U shows
+``factor_D * f + offset_D``.  Units the FMU does not define are taken as
+declared, with factor 1 (values typed in the FMU's unit), except ``rad``,
+typed in degrees as everywhere in codesign.
+
+Plain functions over fmpy's model description objects; nothing here
+imports fmpy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "DEG"]
+
+DEG = math.pi / 180.0
+BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+ANGLE = (0, 0, 0, 0, 0, 0, 0, 1)
+
+
+@dataclass(frozen=True)
+class UnitDef:
+    """One unit of the FMU's UnitDefinitions: ``SI = factor * value + offset``."""
+    name: str
+    exponents: tuple
+    factor: float = 1.0
+    offset: float = 0.0
+    display: tuple = ()      # (name, factor, offset): shown = factor * value + offset
+
+
+@dataclass(frozen=True)
+class TypedUnit:
+    """How a variable's values are typed and converted.
+
+    name : the typed unit; factor: q = factor * t; offset: SI = q + offset;
+    scale, shift: FMU value = scale * q + shift; fmu_unit: the FMU's unit.
+    """
+    name: str
+    factor: float = 1.0
+    offset: float = 0.0
+    scale: float = 1.0
+    shift: float = 0.0
+    fmu_unit: str = ""
+
+    @property
+    def identity(self) -> bool:
+        """True when the FMU value equals the internal value."""
+        return self.scale == 1.0 and self.shift == 0.0
+
+    def to_fmu(self, q):
+        return self.scale * q + self.shift
+
+    def from_fmu(self, f):
+        return (f - self.shift) / self.scale
+
+    def to_internal(self, t):
+        return self.factor * t
+
+    def from_internal(self, q):
+        return q / self.factor
+
+
+def unit_table(model_description) -> dict:
+    """The FMU's unit definitions by name (fmpy ModelDescription in)."""
+    table = {}
+    for u in getattr(model_description, "unitDefinitions", None) or ():
+        b = u.baseUnit
+        if b is None:
+            exps, factor, offset = (0,) * len(BASE), 1.0, 0.0
+        else:
+            exps = tuple(int(getattr(b, n, 0) or 0) for n in BASE)
+            factor, offset = float(b.factor if b.factor is not None else 1.0), float(b.offset or 0.0)
+        display = tuple((d.name, float(d.factor if d.factor is not None else 1.0), float(d.offset or 0.0))
+                        for d in u.displayUnits)
+        table[u.name] = UnitDef(u.name, exps, factor, offset, display)
+    return table
+
+
+def si_name(exponents) -> str:
+    """The SI unit of base-unit exponents, e.g. (1, 1, -2, 0, ...) -> 'kg.m/s2'."""
+    def part(name, e):
+        return name if e == 1 else f"{name}{e}"
+
+    num = [part(n, e) for n, e in zip(BASE, exponents) if e > 0]
+    den = [part(n, -e) for n, e in zip(BASE, exponents) if e < 0]
+    text = ".".join(num) or "1"
+    return text + ("/" + ".".join(den) if den else "")
+
+
+def _candidates(table, fmu: UnitDef):
+    """Units a value of ``fmu`` may be typed in: name -> (SI factor, SI offset)."""
+    out = {si_name(fmu.exponents): (1.0, 0.0)}
+    if fmu.exponents == ANGLE:
+        out["deg"] = (DEG, 0.0)
+    for u in table.values():
+        if u.exponents != fmu.exponents:
+            continue
+        out.setdefault(u.name, (u.factor, u.offset))
+        for name, dfac, doff in u.display:
+            # shown = dfac * v + doff, SI = u.factor * v + u.offset
+            out.setdefault(name, (u.factor / dfac, u.offset - u.factor * doff / dfac))
+    out[fmu.name] = (fmu.factor, fmu.offset)
+    return out
+
+
+def typed_unit(table: dict, fmu_unit: str | None, requested: str | None = None,
+               display_unit: str | None = None) -> TypedUnit:
+    """The typed unit of a variable declared in ``fmu_unit``.
+
+    ``requested``: None for the default (the SI unit, degrees for angles),
+    ``"display"`` for the variable's declared display unit, or a unit name:
+    the FMU's unit, one of its display units, another unit the FMU defines
+    with the same base units, or the SI unit.  Raises ValueError naming the
+    choices when the unit cannot be converted.
+    """
+    fmu_unit = fmu_unit or ""
+    if requested == "display":
+        if not display_unit:
+            raise ValueError(f"the variable declares no display unit (its unit is {fmu_unit or 'none'})")
+        requested = display_unit
+    fmu = table.get(fmu_unit)
+    if fmu is None:  # undefined: values as declared; rad typed in degrees
+        if requested is None:
+            return TypedUnit("deg", DEG, fmu_unit=fmu_unit) if fmu_unit == "rad" else TypedUnit(fmu_unit,
+                                                                                                 fmu_unit=fmu_unit)
+        if requested == fmu_unit:
+            return TypedUnit(fmu_unit, fmu_unit=fmu_unit)
+        if fmu_unit == "rad" and requested == "deg":
+            return TypedUnit("deg", DEG, fmu_unit=fmu_unit)
+        raise ValueError(f"cannot convert {requested!r} to {fmu_unit or 'no unit'}: the FMU does not define "
+                         f"{'the unit ' + repr(fmu_unit) if fmu_unit else 'a unit for it'}")
+    choices = _candidates(table, fmu)
+    if requested is None:
+        if fmu.exponents == ANGLE:
+            name = "deg"
+        elif fmu.factor == 1.0 and fmu.offset == 0.0:
+            name = fmu.name
+        else:
+            name = si_name(fmu.exponents)
+        requested = name
+        factor, offset = choices[name] if name != fmu.name else (1.0, 0.0)
+    elif requested in choices:
+        factor, offset = choices[requested]
+    else:
+        other = table.get(requested)
+        why = (f"{requested} is {si_name(other.exponents)}, {fmu_unit} is {si_name(fmu.exponents)}"
+               if other is not None else f"the FMU does not define {requested!r}")
+        raise ValueError(f"cannot type a value in {fmu_unit!r} in {requested!r} ({why}); "
+                         f"the typed unit may be one of: {', '.join(sorted(choices))}")
+    # FMU value f: SI = fmu.factor * f + fmu.offset = q + offset  ->  f = (q + offset - fmu.offset) / fmu.factor
+    scale = 1.0 / fmu.factor
+    shift = (offset - fmu.offset) / fmu.factor
+    if abs(scale - 1.0) < 1e-15 and abs(shift) < 1e-15:
+        scale, shift = 1.0, 0.0
+    return TypedUnit(requested, factor, offset, scale, shift, fmu_unit)
