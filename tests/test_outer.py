@@ -621,3 +621,22 @@ def test_unknown_kind_setting_and_sense():
         assert cls(bowl_space(), "min", **defaults).settings == {
             k: (tuple(v) if isinstance(v, tuple) else v) for k, v in defaults.items()}
         assert all(isinstance(desc, str) and desc for _, desc in cls.SETTINGS.values())
+
+
+@pytest.mark.parametrize("repeat", [False, True])
+def test_gp_batches_leave_out_designs_already_run_unless_repeats_are_asked_for(repeat):
+    cs = CandidateSet(("a", "b"), (0.0, 0.0), (1.0, 1.0), 9)
+    strategy = make_strategy("gp_bo", cs, "min", repeat_designs=repeat, acquisition="ucb", k_conf=3.0)
+    run, repeats = set(), 0
+    for iteration in range(3):
+        fresh = sum(1 for p in cs.points[cs.mask].round(12) if tuple(p) not in run)
+        X = strategy.propose(8, np.random.default_rng([0, iteration, 0]))
+        again = len(run & {tuple(x) for x in X.round(12)})
+        if not repeat and fresh >= 8:
+            assert again == 0
+        repeats += again
+        run |= {tuple(x) for x in X.round(12)}
+        strategy.tell(X, ((X - 0.3) ** 2).sum(axis=1))  # a sharp, known optimum: ucb returns to it
+        strategy.update(np.random.default_rng([0, iteration, 1]))
+    if repeat:
+        assert repeats > 0  # allowed to, ucb goes back to the known optimum

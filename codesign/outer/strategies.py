@@ -236,6 +236,13 @@ class _OuterStrategy(abc.ABC):
         return rows[np.lexsort(keys)]
 
     # ------------------------------------------------------------------ ask
+    def _evaluated(self) -> np.ndarray:
+        """Bool mask over the candidates of the successful designs run so far."""
+        run = np.zeros(self.candidates.size, dtype=bool)
+        if self._y.size:
+            run[self.candidates.nearest(self.candidates.from_unit(self._X))] = True
+        return run
+
     def _available(self) -> np.ndarray:
         return np.flatnonzero(self.candidates.mask & ~self._excluded)
 
@@ -339,6 +346,8 @@ class GPBatchBO(_OuterStrategy):
         "restarts": (5, "random restarts of the marginal-likelihood fit"),
         "lengthscale_bounds": ((0.02, 10.0), "bounds of each GP length scale, unit-cube units"),
         "min_distance": (1e-9, "no two batch points closer than this, unit-cube units"),
+        "repeat_designs": (False, "propose designs already run again (noisy experiments); off, a batch takes "
+                                  "designs not yet run while enough remain (a simulation repeats itself exactly)"),
     }
     _CHECKS = {
         "acquisition": lambda n, v: _choice(n, v, ACQUISITIONS),
@@ -348,6 +357,7 @@ class GPBatchBO(_OuterStrategy):
         "restarts": lambda n, v: _integer(n, v, 0),
         "lengthscale_bounds": _positive_interval,
         "min_distance": lambda n, v: _number(n, v),
+        "repeat_designs": _flag,
     }
 
     def __init__(self, candidates: CandidateSet, sense: str, **settings):
@@ -356,13 +366,19 @@ class GPBatchBO(_OuterStrategy):
         self.best_observed_ = None
 
     def _propose_indices(self, available, n, rng):
-        U = self.candidates.unit[available]
         if self.gp_ is None:
-            return maximin_batch(U, n, existing_unit=self._X)
+            return maximin_batch(self.candidates.unit[available], n, existing_unit=self._X)
         s = self.settings
-        return local_penalisation_batch(self.gp_, U, n, self.sense, self.best_observed_,
-                                        acquisition=s["acquisition"], beta=s["beta"], rng=rng,
-                                        min_distance=s["min_distance"])
+        pool = np.arange(available.size)
+        if not s["repeat_designs"]:
+            # a simulation repeats itself exactly: designs already run add nothing while enough others remain
+            fresh = np.flatnonzero(~self._evaluated()[available])
+            if fresh.size >= n:
+                pool = fresh
+        chosen = local_penalisation_batch(self.gp_, self.candidates.unit[available[pool]], n, self.sense,
+                                          self.best_observed_, acquisition=s["acquisition"], beta=s["beta"],
+                                          rng=rng, min_distance=s["min_distance"])
+        return pool[chosen]
 
     def _fit(self, rng):
         s = self.settings
@@ -457,9 +473,7 @@ class GOptimalDoE(_OuterStrategy):
         # G-optimal designs do not repeat points (section 3.1.1): leave out the designs already run
         # while enough others remain
         if self._y.size:
-            run = np.zeros(self.candidates.size, dtype=bool)
-            run[self.candidates.nearest(self.candidates.from_unit(self._X))] = True
-            fresh = np.flatnonzero(~run[available])
+            fresh = np.flatnonzero(~self._evaluated()[available])
             if fresh.size >= n:
                 chosen = g_optimal_batch(self.candidates.unit[available[fresh]], n, rng, existing_unit=existing,
                                          starts=self.settings["exchange_starts"])
