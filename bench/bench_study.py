@@ -100,7 +100,9 @@ def main():
         results[workers], walls[workers] = run_study(NESTED, out / f"nested_{workers}", workers)
         r = results[workers]
         say(f"nested study, {workers} worker(s): {walls[workers]:.0f} s wall, {r['simulated_seconds']:.0f} s "
-              f"simulated, {r['episodes']['episodes']} episodes")
+            f"simulated, {r['episodes']['episodes']} episodes; episodes in flight on average "
+            f"{r['episode_wall_seconds'] / r['wall_seconds']:.2f} (their summed wall over the study's; below the "
+            f"worker count when the main process or a batch's last episode holds the others up)")
     counts = sorted(walls)
     if len(counts) > 1:
         a, b = counts[0], counts[-1]

@@ -188,7 +188,8 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
         if points is None:
             points = strategy.propose(outer.batch_size, np.random.default_rng([outer.seed, iteration, 0])).tolist()
             if not points:
-                reason = f"iteration {iteration + 1}: no candidate designs left to propose"
+                reason = (f"iteration {iteration + 1}: every design left in the reduced space has run "
+                          "(outer.settings.repeat_designs = true runs them again)")
                 status = "stopped" if iteration == 0 else "done"
                 break
             store.save_batch(iteration, points)

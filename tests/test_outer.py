@@ -632,8 +632,8 @@ def test_gp_batches_leave_out_designs_already_run_unless_repeats_are_asked_for(r
         fresh = sum(1 for p in cs.points[cs.mask].round(12) if tuple(p) not in run)
         X = strategy.propose(8, np.random.default_rng([0, iteration, 0]))
         again = len(run & {tuple(x) for x in X.round(12)})
-        if not repeat and fresh >= 8:
-            assert again == 0
+        if not repeat:
+            assert again == 0 and len(X) == min(8, fresh)
         repeats += again
         run |= {tuple(x) for x in X.round(12)}
         strategy.tell(X, ((X - 0.3) ** 2).sum(axis=1))  # a sharp, known optimum: ucb returns to it

@@ -347,7 +347,7 @@ class GPBatchBO(_OuterStrategy):
         "lengthscale_bounds": ((0.02, 10.0), "bounds of each GP length scale, unit-cube units"),
         "min_distance": (1e-9, "no two batch points closer than this, unit-cube units"),
         "repeat_designs": (False, "propose designs already run again (noisy experiments); off, a batch takes "
-                                  "designs not yet run while enough remain (a simulation repeats itself exactly)"),
+                                  "only designs not yet run (a simulation repeats itself exactly)"),
     }
     _CHECKS = {
         "acquisition": lambda n, v: _choice(n, v, ACQUISITIONS),
@@ -371,10 +371,11 @@ class GPBatchBO(_OuterStrategy):
         s = self.settings
         pool = np.arange(available.size)
         if not s["repeat_designs"]:
-            # a simulation repeats itself exactly: designs already run add nothing while enough others remain
-            fresh = np.flatnonzero(~self._evaluated()[available])
-            if fresh.size >= n:
-                pool = fresh
+            # a simulation repeats itself exactly: a design already run adds nothing (the batch may come out
+            # smaller, or empty once every design of the reduced space has run)
+            pool = np.flatnonzero(~self._evaluated()[available])
+            if pool.size == 0:
+                return pool
         chosen = local_penalisation_batch(self.gp_, self.candidates.unit[available[pool]], n, self.sense,
                                           self.best_observed_, acquisition=s["acquisition"], beta=s["beta"],
                                           rng=rng, min_distance=s["min_distance"])
