@@ -753,10 +753,14 @@ class _Builder:
             if ref.scalar or len(value) != info.size:
                 raise ScenarioError(self.source, where, f"{ref.name} takes {1 if ref.scalar else info.size} "
                                     f"value{'s' if not ref.scalar else ''}, got {len(value)}")
-            return [self.check_fmu_range(ref, f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
+            return [self._in_range(ref, f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
         if not ref.scalar:
             raise ScenarioError(self.source, where, f"{ref.name} is an array of {info.size} values: give a list "
                                 f"or one element ({info.name}[1{',1' * (len(info.shape) - 1)}])")
+        return self._in_range(ref, where, value)
+
+    def _in_range(self, ref, where, value):
+        info, unit = ref.info, ref.unit
         q = unit.to_internal(value)
         f = unit.to_fmu(q)
         if (info.min is not None and f < info.min) or (info.max is not None and f > info.max):

@@ -433,3 +433,72 @@ def test_fmu_replacement_with_another_interface_is_refused_before_anything_runs(
     assert "plant.map.force: force is mapped to 'F', which the FMU does not have" in proc.stderr
     missing = run_cli("run", EXAMPLE, "--fmu", tmp_path / "nope.fmu", "--out", tmp_path / "never")
     assert missing.returncode == 1 and "FMU not found" in missing.stderr
+
+
+def test_a_scenario_maps_fmi3_array_elements_and_whole_arrays(ss3, tmp_path):
+    from codesign.episode import run_episode_on
+
+    text = f"""
+[plant]
+fmu = "{ss3}"
+interface = "model_exchange"
+integrator = "cvode"
+[plant.map]
+spring = "A[2,1]"          # -k/m of the state-space form
+input_gain = "B"
+position = {{ fmu = "y", unit = "mm" }}
+[plant.parameters]
+input_gain = [0.0, 1.0]
+[control]
+dt = 0.05
+[[control.loop]]
+name = "p"
+measure = "position"
+actuate = "u"
+sp = 100.0                 # mm
+kp = 4.0
+ki = 2.0
+kd = 2.0
+[objective]
+expression = "integral((position - p_ref)**2)"
+sense = "min"
+window_start = 5.0
+[episode]
+duration = 20.0
+[design]
+spring = [-8.0, -1.0]
+[outer]
+strategy = "gp_bo"
+batch_size = 2
+iterations = 1
+"""
+    sc = load_scenario(write(tmp_path, text))
+    assert sc.plant == {"input_gain": [0.0, 1.0], "spring": -4.0}  # the design's nominal: A[2,1]'s start
+    assert sc.controller["p_sp"] == pytest.approx(0.1)              # typed in mm, m inside
+    assert sc.typed_controller({"p_sp": 0.1}) == {"p_sp": pytest.approx(100.0)}
+    config = sc.episode_config()
+    config.trace_every = 20
+    result = run_episode_on(sc.fmu_path(), config)
+    assert result.ok and 0 <= result.J < 1e-3
+    assert result.trace[-1][result.trace_names.index("position")] == pytest.approx(0.1, abs=1e-3)  # PID settles
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, text.replace("input_gain = [0.0, 1.0]", "input_gain = [0.0, 1.0, 2.0]")
+                            .replace('spring = "A[2,1]"', 'spring = "A[3,1]"'), "bad.toml"))
+    reasons = {e.field: e.reason for e in info.value.errors}
+    assert "index out of range for A of shape 2x2" in reasons["plant.map.spring"]
+    assert "input_gain takes 2 values, got 3" in reasons["plant.parameters.input_gain"]
+
+
+def test_an_expression_objective_on_the_bat_equals_the_built_in_index(tmp_path):
+    from codesign.episode import run_episode_on
+
+    base = "[episode]\nduration = 8.0\n[objective]\nwindow_start = 2.0\n"
+    built_in = load_scenario(write(tmp_path, base + "kind = 'quality_of_flight'\nk2 = 30\nk3 = 30\n", "a.toml"))
+    expr = load_scenario(write(tmp_path, base + "expression = 'integral(Phi**2 + 30*psi**2 + 30*phi**2)'\n"
+                               "sense = 'min'\n", "b.toml"))
+    assert expr.objective == "expression" and expr.sense == "min" and expr.mode == "stationary"
+    a, b = (run_episode_on(s.fmu_path(), s.episode_config()) for s in (built_in, expr))
+    assert a.ok and b.J == pytest.approx(a.J, rel=1e-12)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, base + "expression = 'integral(Phi**2 * t)'\nsense = 'min'\n", "c.toml"))
+    assert "unknown name 't'" in info.value.reason and "plant outputs (with the BAT" in info.value.reason
