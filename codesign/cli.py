@@ -298,6 +298,19 @@ def cmd_export(args):
     return 0
 
 
+def cmd_report(args):
+    """A self-contained HTML report of a study: tables, figures, scenario."""
+    from .report import write_report
+
+    def say(message):
+        if not args.quiet:
+            print(f"codesign report: {message}", file=sys.stderr, flush=True)
+
+    path = write_report(args.run_dir, rerun=not args.no_rerun, pareto=args.pareto, open_browser=args.open, say=say)
+    print(path)
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="codesign", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"codesign {__version__}")
@@ -372,6 +385,16 @@ def build_parser():
     p.add_argument("--laws", choices=["dissertation", "froude"], default="dissertation",
                    help="with --scale: the dissertation's rules (default) or Froude similarity throughout")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("report", help="RUN_DIR/report.html: tables and figures of a study, self-contained")
+    p.add_argument("run_dir", help="the study's run directory (study.sqlite, result.json)")
+    p.add_argument("--open", action="store_true", help="open the report with the system browser")
+    p.add_argument("--no-rerun", action="store_true",
+                   help="draw only what the store holds (no episode is rerun for the trace figures)")
+    p.add_argument("--pareto", metavar="PATH", help="bench/pareto.py's pareto.md (or its folder) for Fig 18 "
+                   "(default: RUN_DIR/pareto.md, or docs/studies/d_pareto for a stationary study)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress messages on stderr")
+    p.set_defaults(func=cmd_report)
     return parser
 
 
