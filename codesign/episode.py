@@ -38,6 +38,9 @@ class AdapterSpec:
     lower, upper, initial : their bounds and starting values, SI
     settings : keyword settings of the adapter class
     eval_seconds : length of the evaluation window after convergence (eqs 22, 24, 51), s
+    settle : seconds between the convergence time t_c and the evaluation
+        window, for the transient of the switch to the optimum to die out
+        (eq 51 starts the window at t_c: settle = 0)
     warmup : seconds of flight at the initial values before the adapter sees
         the index (the start-up transient is no information about p_c)
     """
@@ -49,6 +52,7 @@ class AdapterSpec:
     settings: dict = field(default_factory=dict)
     eval_seconds: float = 60.0
     warmup: float = 20.0
+    settle: float = 0.0
 
     def build(self, sense: str, dt: float):
         from .inner import make_adapter
@@ -197,7 +201,7 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             controller.set(name, value)
         adapter.reset(list(spec.initial))
         win_start, win_end = math.inf, math.inf
-        latest_start = config.duration - spec.eval_seconds  # force convergence here at the latest
+        latest_start = config.duration - spec.settle - spec.eval_seconds  # force convergence here at the latest
     trace_every = config.trace_every
     trace_names = ("time", *BAT_INPUTS, *names, *adapted)
     trace = []
@@ -232,7 +236,7 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
                     p = adapter.best().tolist()
                     for name, value in zip(adapted, p):
                         controller.set(name, value)
-                    win_start, win_end = t_c, t_c + spec.eval_seconds
+                    win_start, win_end = t_c + spec.settle, t_c + spec.settle + spec.eval_seconds
                     converged = adapter.converged
                 continue
             if win_start < t_end <= win_end + 1e-9:
@@ -384,7 +388,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             controller.set(name, value)
         adapter.reset(list(spec.initial))
         win_start, win_end = math.inf, math.inf
-        latest_start = config.duration - spec.eval_seconds
+        latest_start = config.duration - spec.settle - spec.eval_seconds
     trace_every = config.trace_every
     trace_names = ("time", *inputs, *names, *adapted)
     trace = []
@@ -423,7 +427,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
                     p = adapter.best().tolist()
                     for name, value in zip(adapted, p):
                         controller.set(name, value)
-                    win_start, win_end = t_c, t_c + spec.eval_seconds
+                    win_start, win_end = t_c + spec.settle, t_c + spec.settle + spec.eval_seconds
                     converged = adapter.converged
                 continue
             if win_start < t_end <= win_end + 1e-9:

@@ -193,6 +193,7 @@ class _Builder:
         self.inner_strategy = None
         self.inner_eval = 60.0
         self.inner_warmup = 20.0
+        self.inner_settle = 0.0
         self.inner_parameters = {}
         self.inner_settings = {}
         self.design_typed = {}   # name -> (where, lo, hi)
@@ -365,7 +366,8 @@ class _Builder:
         if "kind" in objective and "expression" in objective and not self.generic:
             self.errors.append(ScenarioError(self.source, "objective.expression",
                                              "give either kind or expression, not both"))
-        inner = self.guard(self._section, data, "inner", {"strategy", "eval_seconds", "warmup", "parameters",
+        inner = self.guard(self._section, data, "inner", {"strategy", "eval_seconds", "warmup", "settle",
+                                                          "parameters",
                                                           "settings"})
         if inner:
             self.read_inner(inner)
@@ -546,6 +548,10 @@ class _Builder:
             self.inner_warmup = _number(self.source, "inner.warmup", inner["warmup"])
             if self.inner_warmup < 0:
                 raise ScenarioError(self.source, "inner.warmup", "must not be negative")
+        if "settle" in inner:
+            self.inner_settle = _number(self.source, "inner.settle", inner["settle"])
+            if self.inner_settle < 0:
+                raise ScenarioError(self.source, "inner.settle", "must not be negative")
         params = self._section(inner, "parameters", None, "inner.parameters")
         if not params:
             raise ScenarioError(self.source, "inner.parameters", "name at least one controller parameter to adapt")
@@ -670,8 +676,8 @@ class _Builder:
             return  # a generic parameter that could not be converted: reported already
         lo, hi, x0 = (tuple(v[i] for v in self.inner_parameters.values()) for i in range(3))
         scenario.adapter = AdapterSpec(self.inner_strategy, names, lo, hi, x0, self.inner_settings, self.inner_eval,
-                                       self.inner_warmup)
-        if scenario.adapter.eval_seconds + scenario.adapter.warmup >= self.duration:
+                                       self.inner_warmup, self.inner_settle)
+        if scenario.adapter.eval_seconds + scenario.adapter.warmup + scenario.adapter.settle >= self.duration:
             raise ScenarioError(self.source, "inner.eval_seconds",
                                 f"{self.inner_eval:g} s leaves no time to adapt in a {self.duration:g} s episode")
         try:

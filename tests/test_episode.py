@@ -187,3 +187,19 @@ def test_adapt_command_prints_the_table_of_several_starts(tmp_path):
     assert abs(optima[0] - optima[1]) <= 2.0  # 10 % of the range
     data = json.loads((tmp_path / "adapt.json").read_text())
     assert [d["initial"]["theta_sp"] for d in data] == pytest.approx([2, 18])
+
+
+def test_settle_moves_the_evaluation_window_after_convergence(bat_fmu):
+    from dataclasses import replace
+
+    from codesign.episode import run_episode_on
+
+    config = load_scenario(SCENARIOS / "quick.toml").episode_config()
+    plain = run_episode_on(bat_fmu, config)
+    config.adapter = replace(config.adapter, settle=15.0)
+    settled = run_episode_on(bat_fmu, config)
+    assert plain.convergence_time == settled.convergence_time  # the adaptation itself is unchanged
+    eval_seconds = config.adapter.eval_seconds
+    assert plain.simulated_seconds == pytest.approx(plain.convergence_time + eval_seconds, abs=0.03)
+    assert settled.simulated_seconds == pytest.approx(settled.convergence_time + 15.0 + eval_seconds, abs=0.03)
+    assert settled.J != plain.J
