@@ -744,17 +744,33 @@ class FMUPlant:
                 dflt = md.defaultExperiment
                 tol = min(float(dflt.tolerance) if dflt is not None and dflt.tolerance else 1.0, ME_TOLERANCE)
             self._rtol = tol
+            p = "fmi3" if self.fmi_version == 3 else "fmi2"
+            raw = self._raw_me_call
             self._solver = CVodeSolver(
                 nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
-                get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
-                get_dx=fmu.getContinuousStateDerivatives if self.fmi_version == 3 else fmu.getDerivatives,
-                get_z=fmu.getEventIndicators, get_nominals=fmu.getNominalsOfContinuousStates,
-                set_time=fmu.setTime, input=_NoInput(), startTime=start_time, relativeTolerance=tol,
+                get_x=raw(f"{p}GetContinuousStates"), set_x=raw(f"{p}SetContinuousStates"),
+                get_dx=raw("fmi3GetContinuousStateDerivatives" if p == "fmi3" else "fmi2GetDerivatives"),
+                get_z=raw(f"{p}GetEventIndicators"), get_nominals=raw(f"{p}GetNominalsOfContinuousStates"),
+                set_time=raw(f"{p}SetTime"), input=_NoInput(), startTime=start_time, relativeTolerance=tol,
                 maxNumSteps=5000)
             self._needs_completed = bool(self._element().needsCompletedIntegratorStep)
             self._discrete_inputs = any(r.info.variability == "discrete" for r in self._in_refs)
         else:
             self._solver.reset(start_time)
+
+    def _raw_me_call(self, name):
+        """A model-exchange function for CVODE's callbacks: the library call
+        with the instance bound, its status checked (fmpy's wrappers do the
+        same with more Python per call; CVODE calls these tens of times per
+        sample)."""
+        function, c = getattr(self._fmu.dll, name), self._c
+
+        def call(*args):
+            status = function(c, *args)
+            if status > 1:
+                raise SimulationError(f"{name} returned {_STATUS[status] if status < 6 else status}: "
+                                      f"{self._log_tail()}", name, status, self.time, self.log)
+        return call
 
     def _event_iteration(self, enter=True):
         """Event mode until the discrete states settle (fmi2NewDiscreteStates /

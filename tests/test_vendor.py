@@ -502,3 +502,17 @@ def test_an_expression_objective_on_the_bat_equals_the_built_in_index(tmp_path):
     with pytest.raises(ScenarioError) as info:
         load_scenario(write(tmp_path, base + "expression = 'integral(Phi**2 * t)'\nsense = 'min'\n", "c.toml"))
     assert "unknown name 't'" in info.value.reason and "plant outputs (with the BAT" in info.value.reason
+
+
+@pytest.mark.parametrize("drive, reason", [
+    ("1e308*1e308", "fmi2SetReal: input 12 = inf is not finite"),   # the FMU says why
+    ("1/(0*t)", "expression failed at t = 0 s: float division by zero"),
+])
+def test_a_failing_model_exchange_episode_is_a_result_with_its_reason(osc, tmp_path, drive, reason):
+    from codesign.episode import run_episode_on
+
+    text = OSC_SCENARIO.format(fmu=osc, interface=ME, position="x", force="F", damping="1.0")
+    text = text.replace("[objective]", f"[control.inputs]\nF_dist = '{drive}'\n[objective]")
+    sc = load_scenario(write(tmp_path, text))
+    result = run_episode_on(sc.fmu_path(), sc.episode_config())
+    assert result.status == "failed" and result.J is None and reason in result.reason, result.reason
