@@ -102,14 +102,14 @@ class Progress:
         new = self.done - self._done_at_start
         left = ""
         if 0 < new and self.done < self.total:
-            left = f", about {_duration(elapsed / new * (self.total - self.done))} left"
+            left = f", {_duration(elapsed / new * (self.total - self.done))} left"
         best = ""
         if self.best is not None:
             best = f", best J {self.best:.5g}"
             if self.best_design and not compact:
                 best += " at " + _design_text(self.best_design)
         if self.optimum and not self.best_design and not compact:
-            best += ", perceived optimum " + _design_text(self.optimum)
+            best += ", p* " + _design_text(self.optimum)  # the perceived optimum of the latest iteration
         failed = f", {self.failed} failed" if self.failed else ""
         return f"{self.done}/{self.total} episodes{failed}{left}{best}"  # what matters most survives a cut
 
@@ -129,7 +129,7 @@ class Progress:
         columns = shutil.get_terminal_size((100, 24)).columns
 
         def bar(status):
-            width = max(8, min(24, columns - 4 - len(status)))  # the bar gives way to the figures first
+            width = max(8, min(24, columns // 6))  # steady on a given terminal; leaves room for the figures
             filled = int(width * self.done / max(self.total, 1))
             return f"[{'#' * filled}{'.' * (width - filled)}] {status}"
 

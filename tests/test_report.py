@@ -318,7 +318,7 @@ def test_study_progress_off_a_terminal_is_plain_lines(study):
     _, stderr = study
     assert "\x1b" not in stderr and "\r" not in stderr
     assert re.search(r"^iteration 1: best x_cm = [\d.]+, K_A = [\d.]+; theta_sp = [\d.]+; J\^ = ", stderr, re.M)
-    assert re.search(r"^13/13 episodes(, \d+ failed)?, best J [\d.]+, perceived optimum x_cm = [\d.]+, K_A = ",
+    assert re.search(r"^13/13 episodes(, \d+ failed)?, best J [\d.]+, p\* x_cm = [\d.]+, K_A = ",
                      stderr, re.M), stderr
 
 
