@@ -440,7 +440,8 @@ def trace_inner(run: Run, record=None, trace_every=4, snapshot_every=2.0) -> Inn
     if not result.ok:
         window = (math.nan, math.nan)
     else:
-        window = (t_c, t_c + spec.eval_seconds) if t_c is not None else config.window_bounds()
+        settle = float(getattr(spec, "settle", 0.0))  # seconds between t_c and the evaluation window
+        window = (t_c + settle, t_c + settle + spec.eval_seconds) if t_c is not None else config.window_bounds()
     best = np.array([result.controller.get(n, math.nan) for n in spec.names]) / factors
     return InnerTrace(
         role=record.role, design=scenario.design.typed(record.design), kind=spec.kind, names=tuple(spec.names),
