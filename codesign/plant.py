@@ -355,7 +355,7 @@ class FMUPlant:
                  name_map: Mapping[str, str] | None = None, units: Mapping[str, str] | None = None):
         self.path = pathlib.Path(path)
         self.description = desc = describe_fmu(self.path)
-        self.model_description = md = desc.model_description
+        self.model_description = desc.model_description
         self.fmi_version = desc.fmi_version
         self.interface = desc.interface_for(interface, integrator)
         self.integrator = integrator or ("cvode" if self.interface == "model_exchange" else None)
@@ -735,7 +735,7 @@ class FMUPlant:
 
     def _start_integrator(self, start_time):
         """CVODE over the FMU's states (created once, re-initialised per episode)."""
-        md, fmu = self.model_description, self._fmu
+        md = self.model_description
         if self._solver is None:
             from fmpy.sundials import CVodeSolver
 

@@ -19,7 +19,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import CodesignError
-from .flight.parameters import (CONTROLLER_PARAMETERS, DEG, FLIGHT_MODES, OBJECTIVE_PARAMETERS,
+from .flight.parameters import (CONTROLLER_PARAMETERS, FLIGHT_MODES, OBJECTIVE_PARAMETERS,
                                 PERTURBATION_PARAMETERS, defaults_si)
 from .generic import LOOP_FIELDS, LOOP_KINDS, REFERENCES, ControlSpec, LoopSpec, ObjectiveSpec
 
@@ -754,7 +754,7 @@ class _Builder:
 
     def check_fmu_range(self, ref, where, value):
         """A typed value (or list of them for a whole array) -> internal, inside the declared range."""
-        info, unit = ref.info, ref.unit
+        info = ref.info
         if isinstance(value, list):
             if ref.scalar or len(value) != info.size:
                 raise ScenarioError(self.source, where, f"{ref.name} takes {1 if ref.scalar else info.size} "

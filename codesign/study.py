@@ -32,7 +32,7 @@ from . import __version__
 from .episode import episode_outcome, run_episode_on
 from .errors import CodesignError
 from .scenario import Scenario, load_scenario
-from .store import EpisodeRecord, Store, StoreError
+from .store import EpisodeRecord, Store
 
 __all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "RESULT_NAME"]
 
@@ -83,9 +83,11 @@ def resume_study(run_dir):
     """Opens a stopped study: (store, scenario as it was run)."""
     store = Store(run_dir)
     overrides = store.meta("overrides", {})
+    fmu = store.meta("fmu")
     scenario = load_scenario(store.meta("scenario_source"), mode=overrides.get("mode"),
-                             assignments=overrides.get("assignments", ()), text=store.meta("scenario_text"))
-    scenario.fmu = store.meta("fmu")
+                             assignments=overrides.get("assignments", ()), text=store.meta("scenario_text"),
+                             fmu=None if fmu.startswith("bundled:") else fmu)
+    scenario.fmu = fmu
     scenario.outer.seed = store.meta("seed")
     digest = file_sha256(scenario.fmu_path())
     if digest != store.meta("fmu_sha256"):
@@ -276,17 +278,11 @@ def _iteration_row(scenario, iteration, summary, store, ok, failed):
     evaluated = [r for r in store.episodes("batch") if r.ok and r.iteration <= iteration]
     nearest = _nearest_record(point, evaluated, space)
     return {"iteration": iteration + 1, "best_design": space.typed(point),
-            "controller": _typed_controller(nearest.controller),
+            "controller": scenario.typed_controller(nearest.controller),
             "controller_from": space.typed(nearest.design),
             "predicted_J": summary.predicted_J, "predicted_sd": summary.predicted_sd,
             "reduced_percent": summary.reduced_percent, "flatness_percent": summary.flatness_percent,
             "episodes_ok": len(ok), "episodes_failed": len(failed), "model": summary.model}
-
-
-def _typed_controller(values):
-    from .flight.parameters import CONTROLLER_PARAMETERS
-
-    return {n: CONTROLLER_PARAMETERS[n].from_si(v) for n, v in values.items()}
 
 
 def _format_row(scenario, row):
@@ -375,7 +371,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     if not final:
         return out
     plant, controller = space.split(final["design"])
-    best = {"plant": _typed_plant(scenario, plant), "plant_si": plant, "controller": _typed_controller(controller),
+    best = {"plant": _typed_plant(scenario, plant), "plant_si": plant, "controller": scenario.typed_controller(controller),
             "controller_si": controller, "predicted_J": rows[-1]["predicted_J"] if rows else None}
     confirm = final.get("confirm")
     if confirm is not None:
@@ -383,7 +379,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
                            "convergence_time": confirm.convergence_time}
         if confirm.ok:
             best["controller_si"] = {**controller, **confirm.controller}
-            best["controller"] = _typed_controller(best["controller_si"])
+            best["controller"] = scenario.typed_controller(best["controller_si"])
             best["objective"] = confirm.J
         else:
             out["status"] = "unconfirmed"
@@ -394,7 +390,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
         for label, point, ctrl, record in compare:
             p, c = space.split(point)
             table.append({"case": label, "plant": _typed_plant(scenario, p),
-                          "controller": _typed_controller({**c, **ctrl}), "status": record.status, "J": record.J,
+                          "controller": scenario.typed_controller({**c, **ctrl}), "status": record.status, "J": record.J,
                           "reason": record.reason})
         out["table16"] = table
         if compare[0][3].ok:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import itertools
 import logging
-import pathlib
 from dataclasses import dataclass
 
 import numpy as np

@@ -4,13 +4,11 @@ tests/fmus/build.py), model exchange under CVODE with state and time
 events, FMI 3.0 arrays, the name map and unit conversion, the generic
 controller and expression objectives, broken FMUs and scenarios reported
 before anything runs, --fmu, and an oscillator co-designed end to end."""
-import inspect
 import json
 import math
 import shutil
 import subprocess
 import sys
-import zipfile
 
 import numpy as np
 import pytest
@@ -18,7 +16,6 @@ import pytest
 from codesign.errors import FMUError
 from codesign.expression import ExpressionError, compile_expression, parse_objective
 from codesign.generic import ControlSpec, GenericController, LoopSpec
-from codesign.plant import FMUPlant
 from codesign.scenario import ScenarioError, load_scenario
 
 from conftest import REPO
@@ -374,9 +371,6 @@ def test_a_bat_scenario_on_a_foreign_fmu_says_what_the_flight_controller_needs(o
 
 # -- end to end: the oscillator co-designed from a scenario file ------------------------------------
 
-STUDY_TYPES_THROUGH_SCENARIO = "scenario.typed_controller" in inspect.getsource(__import__("codesign.study").study)
-
-
 @pytest.fixture(scope="module")
 def example_run(osc, tmp_path_factory):
     fmu = tmp_path_factory.mktemp("fmu") / "Oscillator.fmu"
@@ -405,9 +399,6 @@ def test_a_fixed_controller_study_of_the_oscillator_runs_with_a_replaced_fmu(osc
     assert best["objective"] == pytest.approx((1 + 0.05 * 25) / (64 + c ** 2) / 8, rel=0.03)
 
 
-@pytest.mark.xfail(not STUDY_TYPES_THROUGH_SCENARIO, strict=True,
-                   reason="codesign/study.py types controller values by the BAT's table (CONTROLLER_PARAMETERS); "
-                          "it must use scenario.typed_controller for a generic controller's kp_x")
 def test_the_oscillator_is_co_designed_end_to_end_with_the_generic_controller(example_run):
     out, proc = example_run
     assert proc.returncode == 0, proc.stderr

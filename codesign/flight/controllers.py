@@ -5,7 +5,6 @@ stepped once per sample with plain float arithmetic.
 """
 from __future__ import annotations
 
-import math
 
 from .lead import LeadFilter
 

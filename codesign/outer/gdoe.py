@@ -106,7 +106,6 @@ def _d_exchange(Z, design, M0, max_iterations):
     most of the local optima a G exchange alone stalls in.
     """
     design = list(design)
-    N = Z.shape[0]
     for _ in range(max_iterations):
         A = np.linalg.inv(M0 + Z[design].T @ Z[design])
         W = Z @ A
