@@ -71,17 +71,9 @@ def cmd_episode(args):
     return 0
 
 
-def _typed_controller(values):
-    from .flight.parameters import CONTROLLER_PARAMETERS
-
-    return {n: CONTROLLER_PARAMETERS[n].from_si(v) for n, v in values.items()}
-
-
 def _adapted_line(scenario, result):
-    from .flight.parameters import CONTROLLER_PARAMETERS
-
-    typed = ", ".join(f"{n} = {v:.4g} {CONTROLLER_PARAMETERS[n].unit}"
-                      for n, v in _typed_controller(result.controller).items())
+    typed = ", ".join(f"{n} = {v:.4g} {scenario.controller_unit(n)}"
+                      for n, v in scenario.typed_controller(result.controller).items())
     conv = (f"converged at t = {result.convergence_time:.1f} s" if result.convergence_time is not None
             else "not converged (frozen at the latest start of the evaluation window)")
     reduced = "" if result.reduced_fraction is None else f", reduced space {100 * result.reduced_fraction:.1f} %"
@@ -94,7 +86,6 @@ def cmd_adapt(args):
 
     from .episode import episode_outcome
     from .executors import LocalExecutor, SerialExecutor
-    from .flight.parameters import CONTROLLER_PARAMETERS
     from .scenario import ScenarioError
 
     if args.duration is not None:
@@ -110,7 +101,7 @@ def cmd_adapt(args):
             name, sep, value = item.partition("=")
             if not sep or name not in initial:
                 raise ScenarioError("--start", item, f"expected NAME=VALUE with NAME one of {', '.join(spec.names)}")
-            initial[name] = CONTROLLER_PARAMETERS[name].to_si(float(value))
+            initial[name] = scenario.controller_specs[name].to_si(float(value))
         for i, name in enumerate(spec.names):
             if not spec.lower[i] <= initial[name] <= spec.upper[i]:
                 raise ScenarioError("--start", name, "initial value outside the adapted bounds")
@@ -129,23 +120,23 @@ def cmd_adapt(args):
     finally:
         executor.close()
     names = list(spec.names)
-    units = [CONTROLLER_PARAMETERS[n].unit for n in names]
+    units = [scenario.controller_unit(n) for n in names]
     head = ([f"{n}_0 ({u})" for n, u in zip(names, units)] + [f"{n}* ({u})" for n, u in zip(names, units)]
             + ["conv. time (s)", "J", "var of optimum (eq 90)", "reduced space (%)", "reduced bounds",
                "flatness reduced / full (%)"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for initial, r in zip(starts, results):
-        t0 = [f"{CONTROLLER_PARAMETERS[n].from_si(initial[n]):.4g}" for n in names]
+        t0 = [f"{scenario.controller_specs[n].from_si(initial[n]):.4g}" for n in names]
         if not r.ok:
             lines.append("| " + " | ".join(t0 + ["failed: " + r.reason] + [""] * (len(head) - len(t0) - 1)) + " |")
             continue
-        best = [f"{v:.4g}" for v in _typed_controller(r.controller).values()]
+        best = [f"{v:.4g}" for v in scenario.typed_controller(r.controller).values()]
         conv = "not converged" if r.convergence_time is None else f"{r.convergence_time:.1f}"
         red = "" if r.reduced_fraction is None else f"{100 * r.reduced_fraction:.1f}"
         rep = r.adapter_report
         bounds = flat = ""
         if rep:
-            lo, hi = _typed_controller(rep["reduced_lower"]), _typed_controller(rep["reduced_upper"])
+            lo, hi = (scenario.typed_controller(rep[k]) for k in ("reduced_lower", "reduced_upper"))
             bounds = "; ".join(f"{n} [{lo[n]:.4g}, {hi[n]:.4g}]" for n in names)
             flat = f"{100 * rep['flatness_reduced']:.2f} / {100 * rep['flatness_full']:.1f}"
         lines.append("| " + " | ".join(t0 + best + [conv, f"{r.J:.5g}", f"{r.optimum_variance:.3g}", red, bounds,
@@ -158,7 +149,8 @@ def cmd_adapt(args):
         out.mkdir(parents=True, exist_ok=True)
         (out / "adapt.md").write_text(text + "\n")
         (out / "adapt.json").write_text(json.dumps(
-            [{"initial": _typed_controller(s), "result": r.summary(), "optimum": _typed_controller(r.controller)}
+            [{"initial": scenario.typed_controller(s), "result": r.summary(),
+              "optimum": scenario.typed_controller(r.controller)}
              for s, r in zip(starts, results)], indent=2) + "\n")
     return 0 if all(r.ok for r in results) else 1
 

@@ -182,7 +182,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     exported, since the lab-scale defaults of the FMU are not those of
     another scale)."""
     from .fmuinfo import read_fmu_info
-    from .flight.parameters import CONTROLLER_PARAMETERS, DEG, PERTURBATION_PARAMETERS
+    from .flight.parameters import DEG, PERTURBATION_PARAMETERS
     from .similarity import TIME_LAW, check_scalable, law_for
 
     run_dir = pathlib.Path(run_dir)
@@ -229,7 +229,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     adapted = set(scenario.adapter.names) if scenario.adapter else set()
     design_controller = {n for n, k in zip(scenario.design.names, scenario.design.kinds) if k == "controller"} \
         if scenario.design else set()
-    for kind, values, specs in (("controller", controller, CONTROLLER_PARAMETERS),
+    for kind, values, specs in (("controller", controller, scenario.controller_specs),
                                 ("flow", scenario.perturbation, PERTURBATION_PARAMETERS)):
         for name, value in values.items():
             spec = specs.get(name)
