@@ -197,8 +197,7 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     if adapter is None:
         win_start, win_end = config.window_bounds()
     else:
-        for name, value in zip(adapted, spec.initial):
-            controller.set(name, value)
+        _set_adapted(controller, adapted, spec.initial)
         adapter.reset(list(spec.initial))
         win_start, win_end = math.inf, math.inf
         latest_start = config.duration - spec.settle - spec.eval_seconds  # force convergence here at the latest
@@ -218,9 +217,7 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             t = k * dt
             adapting = adapter is not None and t_c is None and t >= spec.warmup
             if adapting:
-                p = adapter.propose(t).tolist()
-                for name, value in zip(adapted, p):
-                    controller.set(name, value)
+                p = _set_adapted(controller, adapted, adapter.propose(t).tolist())
             u = controller(*[y[i] for i in ic]) + perturbation(t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
@@ -232,12 +229,10 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
                     continue
                 adapter.observe(t_end, p, j_inst)
                 if adapter.converged or t_end >= latest_start - 1e-9:
-                    t_c = t_end
-                    p = adapter.best().tolist()
-                    for name, value in zip(adapted, p):
-                        controller.set(name, value)
-                    win_start, win_end = t_c + spec.settle, t_c + spec.settle + spec.eval_seconds
-                    converged = adapter.converged
+                    t_c, converged = t_end, adapter.converged
+                    p = _set_adapted(controller, adapted, adapter.best().tolist())
+                    win_start = t_c + spec.settle  # eq 51, after the switch's transient
+                    win_end = win_start + spec.eval_seconds
                 continue
             if win_start < t_end <= win_end + 1e-9:
                 # rectangle rule on the samples at the end of each step
@@ -269,6 +264,13 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)
     return EpisodeResult("ok", J, pf_mean, t_final, wall, "", None, trace_names, trace, **extra)
+
+
+def _set_adapted(controller, names, values):
+    """Sets the adapted controller parameters; returns the values."""
+    for name, value in zip(names, values):
+        controller.set(name, value)
+    return values
 
 
 def _surface_report(adapter, names):
@@ -384,8 +386,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     if adapter is None:
         win_start, win_end = config.window_bounds()
     else:
-        for name, value in zip(adapted, spec.initial):
-            controller.set(name, value)
+        _set_adapted(controller, adapted, spec.initial)
         adapter.reset(list(spec.initial))
         win_start, win_end = math.inf, math.inf
         latest_start = config.duration - spec.settle - spec.eval_seconds
@@ -408,9 +409,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             t = k * dt
             adapting = adapter is not None and t_c is None and t >= spec.warmup
             if adapting:
-                p = adapter.propose(t).tolist()
-                for name, value in zip(adapted, p):
-                    controller.set(name, value)
+                p = _set_adapted(controller, adapted, adapter.propose(t).tolist())
             u = controller(y, t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
@@ -423,12 +422,10 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
                     continue
                 adapter.observe(t_end, p, j_inst)
                 if adapter.converged or t_end >= latest_start - 1e-9:
-                    t_c = t_end
-                    p = adapter.best().tolist()
-                    for name, value in zip(adapted, p):
-                        controller.set(name, value)
-                    win_start, win_end = t_c + spec.settle, t_c + spec.settle + spec.eval_seconds
-                    converged = adapter.converged
+                    t_c, converged = t_end, adapter.converged
+                    p = _set_adapted(controller, adapted, adapter.best().tolist())
+                    win_start = t_c + spec.settle  # eq 51, after the switch's transient
+                    win_end = win_start + spec.eval_seconds
                 continue
             if win_start < t_end <= win_end + 1e-9:
                 j_sum += j_inst
