@@ -204,7 +204,7 @@ def replay_outer(run: Run) -> list[OuterIteration]:
     ones the study decided on.  A replay that reaches a different perceived
     optimum than the stored row is logged (and noted on the run)."""
     from .outer import CandidateSet, make_strategy
-    from .study import _noise_variances
+    from .study import tell_results
 
     scenario = run.scenario
     if scenario is None or scenario.outer is None:
@@ -221,13 +221,7 @@ def replay_outer(run: Run) -> list[OuterIteration]:
             break
         by_slot = {r.slot: r for r in run.episodes_of("batch", iteration)}
         results = [by_slot[s] for s in range(len(points)) if s in by_slot]
-        ok = [r for r in results if r.ok]
-        failed = [r for r in results if not r.ok]
-        if failed:
-            strategy.exclude(np.array([r.design for r in failed]))
-        if ok:
-            strategy.tell(np.array([r.design for r in ok]), np.array([r.J for r in ok]),
-                          _noise_variances(scenario, ok))
+        ok, failed = tell_results(strategy, scenario, results)
         summary = strategy.update(np.random.default_rng([outer.seed, iteration, 1]))
         mean, var = strategy.predict(candidates.points)
         best = np.array([summary.best_point[n] for n in space.names])

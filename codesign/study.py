@@ -200,13 +200,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
                 if slot not in done for seed in [_episode_seed(outer.seed, iteration, slot)]]
         done.update(episodes.run("batch", iteration, jobs))
         results = [done[slot] for slot in range(len(points))]
-        ok = [r for r in results if r.ok]
-        failed = [r for r in results if not r.ok]
-        if failed:
-            strategy.exclude(np.array([r.design for r in failed]))
-        if ok:
-            strategy.tell(np.array([r.design for r in ok]), np.array([r.J for r in ok]),
-                          _noise_variances(scenario, ok))
+        ok, failed = tell_results(strategy, scenario, results)
         if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
             reasons = sorted({r.reason for r in failed})
             status, reason = "stopped", (f"iteration {iteration + 1}: {len(failed)} of {len(results)} episodes "
@@ -245,6 +239,19 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     store.set_meta(status=status, reason=reason)
     progress.finish()
     return StudyResult(status, reason, result, path)
+
+
+def tell_results(strategy, scenario, records):
+    """Gives the outer strategy an iteration's episodes: failed ones are
+    excluded (no invented value), successful ones told with their J and the
+    noise of eq 90.  Returns (ok, failed) records."""
+    ok = [r for r in records if r.ok]
+    failed = [r for r in records if not r.ok]
+    if failed:
+        strategy.exclude(np.array([r.design for r in failed]))
+    if ok:
+        strategy.tell(np.array([r.design for r in ok]), np.array([r.J for r in ok]), _noise_variances(scenario, ok))
+    return ok, failed
 
 
 def _final_episodes(scenario):
