@@ -683,6 +683,10 @@ class FMUPlant:
         if inputs is not None:
             self._inputs[:] = inputs
             self._check(self._set_name, self._set_inputs())
+        return self._do_step_and_read(dt)
+
+    def _do_step_and_read(self, dt):
+        """One co-simulation step from self.time, then the outputs (checked finite)."""
         if self.fmi_version == 3:
             self._last_successful_time.value = self.time  # in case the FMU leaves it unset
             self._check("fmi3DoStep", self._do_step(self._c, self.time, dt, True, *self._step_outputs))
@@ -720,16 +724,7 @@ class FMUPlant:
         """step() for plants whose names need arrays or unit conversions."""
         if inputs is not None:
             self._write_inputs(inputs)
-        if self.fmi_version == 3:
-            self._last_successful_time.value = self.time
-            self._check("fmi3DoStep", self._do_step(self._c, self.time, dt, True, *self._step_outputs))
-        else:
-            self._check("fmi2DoStep", self._do_step(self._c, ctypes.c_double(self.time), ctypes.c_double(dt), 1))
-        self.time += dt
-        out = self.read()
-        if not np.all(np.isfinite(out)):
-            self._not_finite(out, dt)
-        return out
+        return self._do_step_and_read(dt)
 
     # -- model exchange -------------------------------------------------------
 
