@@ -31,6 +31,7 @@ from __future__ import annotations
 import collections
 import ctypes
 import functools
+import itertools
 import logging
 import math
 import os
@@ -38,6 +39,7 @@ import pathlib
 import re
 import shutil
 import tempfile
+import weakref
 import zipfile
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -311,6 +313,64 @@ class PlantSpec:
                 "name_map": dict(self.name_map), "units": dict(self.units)}
 
 
+# -- the FMI 2.0 logger ------------------------------------------------------
+#
+# fmpy's logging proxy (fmpy.logging.addLoggerProxy) formats the FMU's
+# printf-style messages in C and passes them on to ONE logger held in a
+# static variable of its library: every addLoggerProxy call replaces it for
+# every FMU in the process.  So every FMI 2.0 plant installs the same
+# dispatcher, created once and never freed, and tells its instance apart by
+# the componentEnvironment it gives fmi2Instantiate (the FMU passes it back
+# with every message).
+_FMI2_PLANTS = weakref.WeakValueDictionary()  # componentEnvironment -> FMUPlant
+_FMI2_KEYS = itertools.count(1)
+_fmi2_dispatcher = None  # the ctypes logger behind fmpy's proxy
+
+
+def _fmi2_log(env, instance_name, status, category, message):
+    """fmi2CallbackLogger of every FMI 2.0 plant: the message to the plant
+    whose instance sent it (anything else to fmpy's printing logger, as if
+    codesign had not replaced it)."""
+    try:
+        plant = _FMI2_PLANTS.get(env) if env else None
+        if plant is not None:
+            plant._log_line(status, category, message)
+        else:
+            from fmpy.fmi1 import printLogMessage
+
+            printLogMessage(env, instance_name, status, category, message)
+    except Exception:  # pragma: no cover - never raise into the FMU
+        log.debug("FMU log message lost", exc_info=True)
+
+
+def _fmi2_logger():
+    """The dispatcher as a ctypes fmi2CallbackLogger (one for the process)."""
+    global _fmi2_dispatcher
+    if _fmi2_dispatcher is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _fmi2_dispatcher = fmi2CallbackLoggerTYPE(_fmi2_log)
+    return _fmi2_dispatcher
+
+
+def _install_fmi2_proxy(callbacks=None):
+    """Points fmpy's proxy at the dispatcher (again: other code may have
+    replaced it since, e.g. fmpy.simulate_fmu with a logger) and, given
+    fmi2CallbackFunctions whose logger is the dispatcher, makes the proxy
+    their logger.  False if fmpy has no proxy."""
+    from fmpy.fmi2 import fmi2CallbackFunctions
+
+    try:
+        from fmpy.logging import addLoggerProxy
+    except Exception:  # pragma: no cover - fmpy without its logging proxy
+        return False
+    if callbacks is None:
+        callbacks = fmi2CallbackFunctions()  # a scratch copy: only the proxy's target changes
+        callbacks.logger = _fmi2_logger()
+    addLoggerProxy(ctypes.byref(callbacks))
+    return True
+
+
 class _NoInput:
     """fmpy's CVodeSolver calls input.apply(t) in its root function; the
     plant sets its inputs itself, once per communication step."""
@@ -483,8 +543,8 @@ class FMUPlant:
         return md.modelExchange if self.interface == "model_exchange" else md.coSimulation
 
     def _instantiate2(self, instance_name):
-        from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-            fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackAllocateMemoryTYPE, \
+            fmi2CallbackFreeMemoryTYPE
         from fmpy import calloc, free
 
         md = self.model_description
@@ -492,19 +552,17 @@ class FMUPlant:
         self._fmu = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
                         modelIdentifier=self._element().modelIdentifier, instanceName=instance_name)
 
-        def logger(env, name, status, category, message):
-            self._log_line(status, category, message)
-
+        # the FMU's messages reach this plant's log through the process's one
+        # dispatcher, by this componentEnvironment (see _fmi2_log)
+        self._log_key = next(_FMI2_KEYS)
+        _FMI2_PLANTS[self._log_key] = self
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _fmi2_logger()
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))  # formats the FMU's printf-style messages
-        except Exception:  # pragma: no cover - fmpy without its logging proxy
-            pass
-        self._callbacks = (cb, logger)  # keep the ctypes callbacks alive
+        cb.componentEnvironment = self._log_key
+        _install_fmi2_proxy(cb)  # formats the FMU's printf-style messages
+        self._callbacks = (cb,)  # the FMU keeps a pointer to them: keep them alive
         try:
             self._fmu.instantiate(callbacks=cb)
         except Exception as exc:
@@ -637,6 +695,8 @@ class FMUPlant:
             self._parameter_refs(parameters)
         assignments = self._fmu_assignments(parameters)
         self.log.clear()
+        if self.fmi_version == 2:
+            _install_fmi2_proxy()  # in case other code took fmpy's proxy since
         fmu = self._fmu
         me = self.interface == "model_exchange"
         try:
@@ -882,6 +942,9 @@ class FMUPlant:
             except Exception:  # pragma: no cover - best effort during clean-up
                 log.debug("freeInstance failed", exc_info=True)
             self._fmu = None
+        key = getattr(self, "_log_key", None)
+        if key is not None:
+            _FMI2_PLANTS.pop(key, None)
         shutil.rmtree(self._unzip_dir, ignore_errors=True)
 
     def __enter__(self):
