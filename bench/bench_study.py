@@ -65,15 +65,21 @@ def run_study(scenario, out, workers):
 
 
 def seconds_to_reach(out, target, sense="max"):
-    """Simulated seconds, in the order episodes finished, until the best J so
-    far of the outer-loop episodes is within 1 % of the target."""
-    rows = [(e.J, e.simulated_seconds) for e in Store(out).episodes("batch", by_finish=True)]
+    """Simulated seconds until the best J so far of the outer-loop episodes
+    is within 1 % of the target: (in the order episodes finished, counting
+    whole batches up to the one that holds it, that J); None if never."""
+    def close(J):
+        return J is not None and (J >= 0.99 * target if sense == "max" else J <= 1.01 * target)
+
+    store = Store(out)
+    by_finish = [(e.iteration, e.J, e.simulated_seconds) for e in store.episodes("batch", by_finish=True)]
     total = 0.0
-    for J, sim in rows:
+    for iteration, J, sim in by_finish:
         total += sim
-        if J is not None and (J >= 0.99 * target if sense == "max" else J <= 1.01 * target):
-            return total, J
-    return None, max((J for J, _ in rows if J is not None), default=None)
+        if close(J):
+            batches = sum(e.simulated_seconds for e in store.episodes("batch") if e.iteration <= iteration)
+            return total, batches, J
+    return None, None, max((J for _, J, _ in by_finish if J is not None), default=None)
 
 
 LINES = []
@@ -114,11 +120,15 @@ def main():
     say(f"simultaneous BO: {wall_sim:.0f} s wall, {simultaneous['simulated_seconds']:.0f} s simulated, "
           f"{simultaneous['episodes']['episodes']} episodes")
 
-    say("\n| method | simulated s to within 1 % of the grid optimum | best episode J |")
-    say("|---|---|---|")
+    say("\n| method | simulated s to within 1 % of the grid optimum, episodes in finishing order | the same, "
+        "whole batches | best episode J |")
+    say("|---|---|---|---|")
     for label, directory in (("nested (GP + RGP-C)", nested_dir), ("simultaneous BO", out / "simultaneous")):
-        seconds, J = seconds_to_reach(directory, grid["best_J"])
-        say(f"| {label} | {'not reached' if seconds is None else f'{seconds:.0f}'} | {J:.4f} |")
+        seconds, batches, J = seconds_to_reach(directory, grid["best_J"])
+        if seconds is None:
+            say(f"| {label} | not reached | not reached | {J:.4f} |")
+        else:
+            say(f"| {label} | {seconds:.0f} | {batches:.0f} | {J:.4f} |")
 
     final = nested["best"]["objective"]
     say(f"\nstudy's final design: J = {final:.4f}, {100 * (final / grid['best_J'] - 1):+.2f} % against the grid's "

@@ -21,7 +21,7 @@ from .errors import SimulationError
 from .flight import FlightController, FlowPerturbation, PowerFactor, QualityOfFlight
 
 __all__ = ["AdapterSpec", "EpisodeConfig", "EpisodeResult", "episode_outcome", "run_episode", "run_episode_on",
-           "run_generic_episode", "plant_outputs", "generic_outputs", "BAT_INPUTS", "TRACE_OUTPUTS"]
+           "run_generic_episode", "plant_outputs", "generic_outputs", "guard_outputs", "BAT_INPUTS", "TRACE_OUTPUTS"]
 
 log = logging.getLogger(__name__)
 
@@ -43,6 +43,10 @@ class AdapterSpec:
         (eq 51 starts the window at t_c: settle = 0)
     warmup : seconds of flight at the initial values before the adapter sees
         the index (the start-up transient is no information about p_c)
+    guard : (output, lower, upper) triples: while adapting, a sample of a
+        plant output outside its bounds makes the adapter avoid() the
+        commanded parameters (a safety margin short of the plant's own
+        failure, such as a slack tether)
     """
     kind: str
     names: tuple
@@ -53,6 +57,7 @@ class AdapterSpec:
     eval_seconds: float = 60.0
     warmup: float = 20.0
     settle: float = 0.0
+    guard: tuple = ()
 
     def build(self, sense: str, dt: float):
         from .inner import make_adapter
@@ -192,6 +197,7 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     io = [index[n] for n in objective.MEASURED]
     i_pf = index["power_factor"]
     spec = config.adapter
+    guards = [(index[n], lo, hi) for n, lo, hi in spec.guard] if spec else ()
     adapter = spec.build(objective.sense, dt) if spec else None
     adapted = tuple(spec.names) if spec else ()
     if adapter is None:
@@ -227,6 +233,9 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             if adapter is not None and t_c is None:
                 if not adapting:
                     continue
+                for i, lo, hi in guards:
+                    if not lo <= y[i] <= hi:
+                        adapter.avoid(t_end)
                 adapter.observe(t_end, p, j_inst)
                 if adapter.converged or t_end >= latest_start - 1e-9:
                     t_c, converged = t_end, adapter.converged
@@ -276,15 +285,16 @@ def _set_adapted(controller, names, values):
 def _surface_report(adapter, names):
     """Bounds of the reduced space and the flatness (eq 84) of the adapter's
     response surface over it and over the full space, where it has them."""
+    report = {"guard_events": adapter.guard_events} if hasattr(adapter, "guard_events") else {}
     basis, mean, mask = (getattr(adapter, a, None) for a in ("basis", "mean", "reduced_mask"))
     if basis is None or mean is None or mask is None:
-        return {}
+        return report
     from .inner import flatness
 
     mean, mask = np.asarray(mean), np.asarray(mask)
     return {"reduced_lower": dict(zip(names, basis[mask].min(axis=0).tolist())),
             "reduced_upper": dict(zip(names, basis[mask].max(axis=0).tolist())),
-            "flatness_reduced": flatness(mean[mask]), "flatness_full": flatness(mean)}
+            "flatness_reduced": flatness(mean[mask]), "flatness_full": flatness(mean), **report}
 
 
 _PLANTS = {}
@@ -328,7 +338,15 @@ def generic_outputs(config: EpisodeConfig):
     for n in config.objective_spec.names if config.objective_spec is not None else ():
         if n not in names and n not in _non_plant_names(config):
             names.append(n)
+    for n in guard_outputs(config):
+        if n not in names:
+            names.append(n)
     return tuple(names)
+
+
+def guard_outputs(config: EpisodeConfig):
+    """The plant outputs the adapter's guard watches."""
+    return tuple(g[0] for g in config.adapter.guard) if config.adapter is not None else ()
 
 
 def _non_plant_names(config):
@@ -348,7 +366,7 @@ def run_episode_on(fmu_path, config: EpisodeConfig) -> EpisodeResult:
         extra = TRACE_OUTPUTS if spec is None else _available(fmu_path, TRACE_OUTPUTS, spec)
     if config.objective_spec is not None:
         extra = (*extra, *config.objective_spec.names)
-    outputs = plant_outputs(extra)
+    outputs = plant_outputs((*extra, *guard_outputs(config)))
     return run_episode(_plant_for(fmu_path, outputs, BAT_INPUTS, spec), config)
 
 
@@ -383,6 +401,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     spec = config.adapter
     adapter = spec.build(objective.sense, dt) if spec else None
     adapted = tuple(spec.names) if spec else ()
+    guards = [(names.index(n), lo, hi) for n, lo, hi in spec.guard] if spec else ()
     if adapter is None:
         win_start, win_end = config.window_bounds()
     else:
@@ -420,6 +439,9 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             if adapter is not None and t_c is None:
                 if not adapting:
                     continue
+                for i, lo, hi in guards:
+                    if not lo <= y[i] <= hi:
+                        adapter.avoid(t_end)
                 adapter.observe(t_end, p, j_inst)
                 if adapter.converged or t_end >= latest_start - 1e-9:
                     t_c, converged = t_end, adapter.converged

@@ -194,6 +194,7 @@ class _Builder:
         self.inner_eval = 60.0
         self.inner_warmup = 20.0
         self.inner_settle = 0.0
+        self.inner_guard = {}  # output -> (where, lower, upper)
         self.inner_parameters = {}
         self.inner_settings = {}
         self.design_typed = {}   # name -> (where, lo, hi)
@@ -367,8 +368,7 @@ class _Builder:
             self.errors.append(ScenarioError(self.source, "objective.expression",
                                              "give either kind or expression, not both"))
         inner = self.guard(self._section, data, "inner", {"strategy", "eval_seconds", "warmup", "settle",
-                                                          "parameters",
-                                                          "settings"})
+                                                          "parameters", "settings", "guard"})
         if inner:
             self.read_inner(inner)
         episode = self.guard(self._section, data, "episode", {"duration", "trace_every"}) or {}
@@ -558,6 +558,19 @@ class _Builder:
         for name, triple in params.items():
             self.guard(self.read_inner_parameter, name, triple)
         self.inner_settings = dict(self._section(inner, "settings", None, "inner.settings"))
+        for name, bounds in self.guard(self._section, inner, "guard", None, "inner.guard").items():
+            self.guard(self.read_guard, name, bounds)
+
+    def read_guard(self, name, bounds):
+        where = f"inner.guard.{name}"
+        if not isinstance(bounds, dict) or not bounds or set(bounds) - {"min", "max"}:
+            raise ScenarioError(self.source, where, "expected a table with min and/or max, e.g. "
+                                f"{name} = {{ min = 0.1 }}")
+        lo = _number(self.source, f"{where}.min", bounds["min"]) if "min" in bounds else -math.inf
+        hi = _number(self.source, f"{where}.max", bounds["max"]) if "max" in bounds else math.inf
+        if not lo < hi:
+            raise ScenarioError(self.source, where, f"min = {lo:g} must be below max = {hi:g}")
+        self.inner_guard[name] = (where, lo, hi)
 
     def read_inner_parameter(self, name, triple):
         from .flight import FlightController
@@ -651,6 +664,8 @@ class _Builder:
             scenario.objective_spec = ObjectiveSpec(self.expression[1], "integral", "", self.sense)
         if self.inner_strategy and (not self.generic or scenario.control is not None):
             self.guard(self.build_adapter, scenario)
+            for name, (where, lo, hi) in self.inner_guard.items():
+                self.guard(self.check_guard, scenario, desc, where, name)
         if desc is not None:
             for name, (where, value) in self.plant_typed.items():
                 self.guard(self.set_plant, scenario, desc, where, name, value)
@@ -675,8 +690,9 @@ class _Builder:
         if any(v is None for v in self.inner_parameters.values()):
             return  # a generic parameter that could not be converted: reported already
         lo, hi, x0 = (tuple(v[i] for v in self.inner_parameters.values()) for i in range(3))
+        guard = tuple((name, g_lo, g_hi) for name, (_, g_lo, g_hi) in self.inner_guard.items())
         scenario.adapter = AdapterSpec(self.inner_strategy, names, lo, hi, x0, self.inner_settings, self.inner_eval,
-                                       self.inner_warmup, self.inner_settle)
+                                       self.inner_warmup, self.inner_settle, guard)
         if scenario.adapter.eval_seconds + scenario.adapter.warmup + scenario.adapter.settle >= self.duration:
             raise ScenarioError(self.source, "inner.eval_seconds",
                                 f"{self.inner_eval:g} s leaves no time to adapt in a {self.duration:g} s episode")
@@ -684,6 +700,15 @@ class _Builder:
             scenario.adapter.build(scenario.sense, self.dt)  # checks the settings now, before anything runs
         except (TypeError, ValueError) as exc:
             raise ScenarioError(self.source, "inner.settings", str(exc)) from None
+
+    def check_guard(self, scenario, desc, where, name):
+        from .inner import STRATEGIES
+
+        if scenario.adapter is not None and not hasattr(STRATEGIES[scenario.adapter.kind], "avoid"):
+            raise ScenarioError(self.source, where, f"{scenario.adapter.kind} has no design space to leave a point "
+                                "out of; a guard needs rgp or entropy_doe")
+        if desc is not None and name not in self.broken_map:
+            self.plant_ref(desc, where, name, "output")
 
     def describe(self, scenario):
         from .plant import describe_fmu

@@ -537,3 +537,81 @@ def test_p0_outside_bounds_and_time_going_backwards_are_refused():
         ad.observe(1.0, [0.5], 1.0)
     with pytest.raises(ValueError, match="J_inst"):
         ad.observe(2.0, [0.5], float("nan"))
+
+
+# -- log scale and guard (extensions for sharp or unsafe regions) --------------
+
+def test_log_scale_maps_a_geometric_grid_onto_the_unit_interval():
+    ad = RGPAdapter(["T", "a"], [3.0, 5.0], [15.0, 25.0], "max", 0.1, points_per_dim=5, log_scale=["T"])
+    periods = np.unique(ad.basis[:, 0])
+    np.testing.assert_allclose(periods[[0, -1]], [3.0, 15.0])
+    np.testing.assert_allclose(periods[1:] / periods[:-1], 5.0 ** 0.25)  # even in log T
+    np.testing.assert_allclose(np.unique(ad.basis[:, 1]), [5.0, 10.0, 15.0, 20.0, 25.0])  # a stays linear
+    u = np.random.default_rng(0).random((20, 2))
+    np.testing.assert_allclose(ad.space.to_unit(ad.space.from_unit(u)), u, atol=1e-14)
+    ad.reset([np.sqrt(45.0), 15.0])  # the geometric mean of the bounds sits mid-range
+    np.testing.assert_allclose(ad.u_c, [0.5, 0.5])
+
+
+@pytest.mark.parametrize("kwargs,reason", [
+    (dict(log_scale=["b"]), "log_scale: b is not an adapted parameter"),
+    (dict(lower=[0.0], log_scale=["a"]), "log_scale: a needs a positive lower bound"),
+])
+def test_log_scale_refuses_unknown_names_and_non_positive_bounds(kwargs, reason):
+    args = dict(names=["a"], lower=[1.0], upper=[10.0])
+    args.update(kwargs)
+    for cls in (RGPAdapter, EntropyDoE):
+        with pytest.raises(ValueError, match=reason):
+            cls(**args)
+
+
+def test_log_scale_finds_a_narrow_peak_a_linear_grid_of_the_same_size_straddles():
+    """A peak at p = 1.5 in [1, 100] of width 0.3 in log p: the 21-point
+    geometric grid has 1.26 (f = 0.71) and 1.58 (0.97) beside it, the
+    linear one only 1 (0.16) and 5.95 (0)."""
+    dt = 0.1
+    f = lambda p: math.exp(-(math.log(p[0] / 1.5) / 0.3) ** 2)  # noqa: E731
+    found = {}
+    for scale in ((), ("p",)):
+        ad = RGPAdapter(["p"], [1.0], [100.0], "max", dt, points_per_dim=21, length_scale=0.05, signal_var=0.3,
+                        noise_var=1e-4, tau=0.2, max_rate=0.05, eps_R=0.05, log_scale=scale)
+        run_closed_loop(ad, f, [50.0], 400.0, dt, 1e-4, 0.5, seed=1)
+        found[scale] = f(ad.best())
+    assert found[("p",)] >= 0.7 > 0.2 > found[()]
+
+
+def guarded_run(ad, f, p0, limit, duration, dt):
+    """run_closed_loop with a guard: a commanded p beyond limit makes the adapter avoid it."""
+    ad.reset(p0)
+    proposals = []
+    for k in range(int(round(duration / dt))):
+        t = k * dt
+        p = ad.propose(t)
+        proposals.append(p[0])
+        ad.observe(t + dt, p, f(p))
+        if p[0] > limit:
+            ad.avoid(t + dt)
+        if ad.converged:
+            break
+    return np.array(proposals)
+
+
+@pytest.mark.parametrize("cls,settings", [
+    (RGPAdapter, dict(length_scale=0.2, signal_var=10.0, noise_var=0.1, tau=0.1, eps_R=0.02, min_time=100.0,
+                      guard_hold=5.0)),
+    (EntropyDoE, dict(points_per_dim=21, K=2.0, K_sel=20.0, eps_R=0.02, min_time=60.0, guard_hold=5.0)),
+], ids=["rgp", "entropy_doe"])
+def test_a_guard_keeps_the_adaptation_out_of_the_region_it_would_explore(cls, settings):
+    dt, limit = 0.1, 9.5
+    f = lambda p: 3.0 - 0.1 * (p[0] - 7.0) ** 2  # noqa: E731  (max 3 at 7, inside the safe side)
+    free = cls(["theta"], [-5.0], [15.0], "max", dt, **settings)
+    assert guarded_run(free, f, [0.0], math.inf, 300.0, dt).max() > limit + 1.0  # unguarded, it goes there
+    ad = cls(["theta"], [-5.0], [15.0], "max", dt, **settings)
+    proposals = guarded_run(ad, f, [0.0], limit, 300.0, dt)
+    step = ad.max_rate * 20.0 * dt if cls is RGPAdapter else 20.0 * (1.0 - math.exp(-dt / ad.tau_f))
+    assert 1 <= ad.guard_events <= 4  # each event also drops the target: no bumping against the limit
+    assert ad.converged
+    assert proposals.max() <= limit + 2 * step  # a sample past the limit, then back
+    grid = ad.basis[:, 0] if cls is RGPAdapter else ad.grid[:, 0]
+    assert not ad.reduced_mask[np.argmin(np.abs(grid - proposals.max()))]  # where it hit the limit is left out
+    assert ad.best()[0] <= limit and abs(ad.best()[0] - 7.0) <= 2.0

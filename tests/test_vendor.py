@@ -507,3 +507,47 @@ def test_a_failing_model_exchange_episode_is_a_result_with_its_reason(osc, tmp_p
     sc = load_scenario(write(tmp_path, text))
     result = run_episode_on(sc.fmu_path(), sc.episode_config())
     assert result.status == "failed" and result.J is None and reason in result.reason, result.reason
+
+
+# -- a guard on the plant's outputs during adaptation -------------------------------------------
+
+def example_with(osc, guard=""):
+    text = EXAMPLE.read_text().replace('"../runs/fmus/Oscillator.fmu"', f'"{osc}"')
+    return text.replace("[episode]", f"{guard}\n[episode]", 1) if guard else text
+
+
+def test_a_guard_that_never_fails_changes_nothing_and_one_that_always_fails_acts_once_per_hold(osc, tmp_path):
+    from codesign.episode import run_episode_on
+
+    results = {}
+    for name, guard in [("none", ""), ("never", "[inner.guard]\nposition = { min = -1e9, max = 1e9 }"),
+                        ("always", "[inner.guard]\nposition = { max = -1e9 }")]:
+        sc = load_scenario(write(tmp_path, example_with(osc, guard), f"{name}.toml"))
+        results[name] = run_episode_on(str(sc.fmu_path()), sc.episode_config())
+    none, never, always = results["none"], results["never"], results["always"]
+    assert none.ok and never.ok and always.ok
+    assert never.J == none.J and never.controller == none.controller
+    assert none.adapter_report["guard_events"] == never.adapter_report["guard_events"] == 0
+    # once per guard_hold (select_every = 1 s) from the end of the warm-up (10 s) to convergence
+    adapting = always.convergence_time - 10.0
+    assert abs(always.adapter_report["guard_events"] - adapting / 1.0) <= 1.5
+    assert always.reduced_fraction < none.reduced_fraction
+
+
+def test_guard_mistakes_are_each_named(osc, tmp_path):
+    guard = ("[inner.guard]\nposition = { min = 1.0, max = 0.5 }\nvelocity = { max = 2.0 }\n"
+             "force = 3.0\nstiffness = { max = 9.0 }\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, example_with(osc, guard)))
+    errors = {e.field: e.reason for e in info.value.errors}
+    assert set(errors) == {"inner.guard.position", "inner.guard.velocity", "inner.guard.force",
+                           "inner.guard.stiffness"}, errors
+    assert "min = 1 must be below max = 0.5" in errors["inner.guard.position"]
+    assert "unknown name 'velocity'" in errors["inner.guard.velocity"]
+    assert "expected a table with min and/or max" in errors["inner.guard.force"]
+    assert "a measurement must be an output" in errors["inner.guard.stiffness"]
+    es = example_with(osc, "[inner.guard]\nposition = { max = 1.0 }").replace('strategy = "rgp"',
+                                                                              'strategy = "extremum_seeking"')
+    es = es[:es.index("[inner.settings]")] + es[es.index("[inner.guard]"):]
+    with pytest.raises(ScenarioError, match="inner.guard.position: extremum_seeking has no design space"):
+        load_scenario(write(tmp_path, es, "es.toml"))

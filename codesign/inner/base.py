@@ -8,7 +8,8 @@ needs an FMU: the same object runs inside :func:`codesign.episode.run_episode`
 or against a real rig.
 
 All adapters work internally in *scaled* coordinates: each parameter mapped
-linearly from [lower, upper] (SI) onto [0, 1].  Distances, length scales and
+linearly from [lower, upper] (SI) onto [0, 1], or linearly in its logarithm
+for the parameters named in the ``log_scale`` setting.  Distances, length scales and
 rates in the settings are in these scaled units unless a docstring says
 otherwise.
 """
@@ -23,7 +24,7 @@ import numpy as np
 from ..bounds import checked_box
 
 __all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive", "check_memory",
-           "regular_grid", "flatness", "check_sense"]
+           "regular_grid", "flatness", "check_sense", "leave_out_nearest"]
 
 log = logging.getLogger(__name__)
 
@@ -44,6 +45,11 @@ class Adapter(Protocol):
     reduced_mask : ndarray of bool or None
         Mask over the candidate grid / basis vectors of what is still in the
         reduced design space C(k); None for extremum seeking.
+
+    The grid-based laws also have ``avoid(t)``, which an episode with a
+    guard (``[inner.guard]``) calls when a plant output leaves its bounds:
+    the commanded parameters leave the design space and the adapter
+    retreats to its perceived optimum.
     """
 
     names: tuple
@@ -68,6 +74,22 @@ class Adapter(Protocol):
     @property
     def reduced_mask(self):
         ...
+
+
+def leave_out_nearest(X, mask, *points) -> list:
+    """The avoid() of the grid-based laws: a guard on the plant failed at
+    the commanded point on its way to a target (scaled).  Takes the grid
+    point nearest each of them out of the reduced space ``mask`` (in place),
+    never the last one left: the target, because the way there is unsafe,
+    and the commanded point, because the plant is at its limit there.
+    Returns the indices taken out."""
+    out = []
+    for u in points:
+        nearest = int(np.argmin(((X - u) ** 2).sum(axis=1)))
+        if mask[nearest] and mask.sum() > 1:
+            mask[nearest] = False
+            out.append(nearest)
+    return out
 
 
 def check_positive(name: str, value, allow_zero: bool = False, allow_inf: bool = False) -> float:
@@ -135,33 +157,52 @@ def flatness(values: np.ndarray, scale: float | None = None) -> float:
 
 class ParameterSpace:
     """Names and bounds of the adapted controller parameters, with the
-    linear map onto the unit cube.
+    map onto the unit cube (linear, or logarithmic per parameter).
 
     Parameters
     ----------
     names : sequence of str
     lower, upper : array_like, shape (d,)
         Bounds in SI units; lower < upper element-wise.
+    log_scale : sequence of str
+        Parameters mapped linearly in log p instead of p (positive lower
+        bound): a period or a gain spanning a factor of several, whose
+        effect is relative, gets even resolution across its range.
     """
 
-    def __init__(self, names, lower, upper):
+    def __init__(self, names, lower, upper, log_scale=()):
         names, lo, hi = checked_box(names, lower, upper, "controller parameter")
         self.names = names
         self.lower = lo
         self.upper = hi
         self.range = hi - lo
+        log = set(log_scale or ())
+        unknown = sorted(log - set(names))
+        if unknown:
+            raise ValueError(f"log_scale: {', '.join(unknown)} is not an adapted parameter "
+                             f"({', '.join(names)})")
+        self.log = np.array([n in log for n in names], dtype=bool)
+        bad = [n for n, on_log, low in zip(names, self.log, lo) if on_log and not low > 0]
+        if bad:
+            raise ValueError(f"log_scale: {bad[0]} needs a positive lower bound for a logarithmic scale")
+        self._origin = np.where(self.log, np.log(np.where(self.log, lo, 1.0)), lo)
+        self._span = np.where(self.log, np.log(np.where(self.log, hi, 1.0)) - self._origin, self.range)
 
     @property
     def d(self) -> int:
         return len(self.names)
 
     def to_unit(self, p) -> np.ndarray:
-        """SI -> scaled [0, 1]^d."""
-        return (np.asarray(p, dtype=float) - self.lower) / self.range
+        """SI -> scaled [0, 1]^d (linear, or in log p on a log_scale axis)."""
+        p = np.asarray(p, dtype=float)
+        if self.log.any():
+            p = np.where(self.log, np.log(np.where(self.log, np.maximum(p, self.lower), 1.0)), p)
+        return (p - self._origin) / self._span
 
     def from_unit(self, u) -> np.ndarray:
         """Scaled -> SI."""
-        return self.lower + np.asarray(u, dtype=float) * self.range
+        v = self._origin + np.asarray(u, dtype=float) * self._span
+        return np.where(self.log, np.exp(v), v) if self.log.any() else v
 
     def check_point(self, p, label: str = "p0", clip: bool = False) -> np.ndarray:
         """A copy of p as a finite float array of shape (d,) inside the bounds,

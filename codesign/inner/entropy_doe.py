@@ -39,7 +39,7 @@ from collections import deque
 import numpy as np
 
 from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_points_per_dim, check_positive, check_sense,
-                   flatness, regular_grid)
+                   flatness, leave_out_nearest, regular_grid)
 
 __all__ = ["EntropyDoE", "quadratic_regressors", "linear_regressors"]
 
@@ -108,6 +108,13 @@ class EntropyDoE:
         Denominator for the flatness instead of 0.5 (J_max + J_min), J (default None).
     min_time : float
         No convergence before this time after the first observation, s (default 30.0).
+    guard_hold : float or None
+        After :meth:`avoid`, seconds of heading for the perceived optimum
+        before eq 56 selects again and before another avoid counts
+        (default: tau_f).
+    log_scale : sequence of str
+        Parameters whose grid is even in log p, not p (default none; see
+        :class:`~codesign.inner.base.ParameterSpace`).
     memory_limit : float
         Refuse grids whose s x s float64 matrix would exceed this many bytes
         (default 2 GiB; the law itself keeps only O(s) state, this caps the grid).
@@ -134,8 +141,8 @@ class EntropyDoE:
     def __init__(self, names, lower, upper, sense="min", dt=0.025, *, points_per_dim=21, K=1.0, K_ent=0.02,
                  eps=1e-3, K_sel=100.0, T_d=1.0, tau_f=2.0, regressors="quadratic", rls_v0=1e4, K_rej=0.1,
                  reject_after=20.0, eps_R=0.01, min_fraction=0.05, flatness_scale=None, min_time=30.0,
-                 memory_limit=DEFAULT_MEMORY_LIMIT):
-        self.space = ParameterSpace(names, lower, upper)
+                 guard_hold=None, log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
+        self.space = ParameterSpace(names, lower, upper, log_scale)
         self.names = self.space.names
         d = self.space.d
         self.sense = check_sense(sense)
@@ -166,6 +173,7 @@ class EntropyDoE:
             raise ValueError(f"min_fraction: must be below 1, got {self.min_fraction:g}")
         self.flatness_scale = None if flatness_scale is None else check_positive("flatness_scale", flatness_scale)
         self.min_time = check_positive("min_time", min_time, allow_zero=True)
+        self.guard_hold = self.tau_f if guard_hold is None else check_positive("guard_hold", guard_hold, allow_zero=True)
         self.X = regular_grid(self.points_per_dim, d)
         Phi = np.asarray(self.regressors(self.X), dtype=float)
         if Phi.ndim != 2 or Phi.shape[0] != self.X.shape[0] or not np.all(np.isfinite(Phi)):
@@ -212,6 +220,8 @@ class EntropyDoE:
         self._e2_sum = 0.0
         self._e2_n = 0
         self._n_obs = 0
+        self.guard_events = 0
+        self.t_avoid = None
 
     # -- pieces ------------------------------------------------------------
     def surface(self) -> np.ndarray:
@@ -252,11 +262,27 @@ class EntropyDoE:
             return self.p_c.copy()
         h = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
-        self.target = self._select(t)
+        if self.t_avoid is None or t - self.t_avoid >= self.guard_hold:
+            self.target = self._select(t)
         self.u_c = self.u_c + (1.0 - math.exp(-h / self.tau_f)) * (self.target - self.u_c)  # first-order filter
         self.history.append((t, self.u_c.copy()))
         self.p_c = self.space.from_unit(self.u_c)
         return self.p_c.copy()
+
+    def avoid(self, t: float) -> None:
+        """A guard on the plant's outputs failed at the commanded parameters:
+        leave them and the target out of the reduced set (leave_out_nearest)
+        and head for the perceived optimum for guard_hold seconds.  (A safety extension,
+        not part of the dissertation.)"""
+        self._require_reset()
+        t = float(t)
+        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
+            return
+        left_out = leave_out_nearest(self.X, self.mask, self.u_c, self.target)
+        self.guard_events += 1
+        self.t_avoid = t
+        self.target = self.X[self._best_index()].copy()
+        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
         """Entropy update (eq 55), RLS update (eqs 58-61), rejection (eq 62)

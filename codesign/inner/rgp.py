@@ -48,7 +48,7 @@ import scipy.special
 from filterpy.kalman import KalmanFilter
 
 from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_memory, check_points_per_dim, check_positive,
-                   check_sense, flatness, regular_grid)
+                   check_sense, flatness, leave_out_nearest, regular_grid)
 
 __all__ = ["se_kernel", "RGPCFilter", "RGPAdapter", "optimum_moments_mc", "optimum_moments_independent",
            "fit_hyperparameters"]
@@ -586,6 +586,13 @@ class RGPAdapter:
         the block means, not of J_inst.  Default None: every sample.
     jitter : float
         Relative jitter on K(X,X) (default 1e-8).
+    guard_hold : float or None
+        After :meth:`avoid`, seconds of heading for the perceived optimum
+        before eq 80 selects again and before another avoid counts
+        (default: select_every).
+    log_scale : sequence of str
+        Parameters whose grid is even in log p, not p (default none; see
+        :class:`~codesign.inner.base.ParameterSpace`).
     memory_limit : float
         Bytes allowed for one s x s float64 covariance (default 2 GiB).
 
@@ -611,8 +618,8 @@ class RGPAdapter:
                  signal_var=1.0, noise_var=0.01, tau=1.0, prior_mean=None, white_noise=False, K_sel=5.0,
                  max_rate=0.05, select_every=1.0, k_conf=1.96, eps_R=0.01, flatness_scale=None, min_time=None,
                  n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, average_window=None,
-                 jitter=1e-8, memory_limit=DEFAULT_MEMORY_LIMIT):
-        self.space = ParameterSpace(names, lower, upper)
+                 guard_hold=None, jitter=1e-8, log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
+        self.space = ParameterSpace(names, lower, upper, log_scale)
         self.names = self.space.names
         d = self.space.d
         self.sense = check_sense(sense)
@@ -646,6 +653,8 @@ class RGPAdapter:
             raise ValueError(f"hyper_max_points: expected an integer >= 10, got {hyper_max_points!r}")
         self.hyper_max_points = int(hyper_max_points)
         self.average_window = None if average_window is None else check_positive("average_window", average_window)
+        self.guard_hold = (self.select_every if guard_hold is None
+                           else check_positive("guard_hold", guard_hold, allow_zero=True))
         self.jitter = check_positive("jitter", jitter)
         self.X = regular_grid(self.points_per_dim, d)
         self.filter = None
@@ -714,6 +723,8 @@ class RGPAdapter:
         self._t_block_end = None
         self._block = None  # [t_start, n, sum of u, sum of J] of the open average_window block
         self.n_observations = 0  # observations the filter has seen (blocks, with average_window)
+        self.guard_events = 0
+        self.t_avoid = None
         self._moments = None
         self._rng = np.random.default_rng(self.seed)
 
@@ -744,8 +755,10 @@ class RGPAdapter:
             return self.p_c.copy()
         elapsed = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
-        if (self.target is None or t - self.t_select >= self.select_every - 1e-12 or not self.mask[self.target]
-                or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
+        retreating = self.t_avoid is not None and t - self.t_avoid < self.guard_hold
+        if not retreating and (self.target is None or t - self.t_select >= self.select_every - 1e-12
+                               or not self.mask[self.target]
+                               or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
             self._select(t)
         delta = self.X[self.target] - self.u_c
         dist = float(np.linalg.norm(delta))
@@ -754,6 +767,24 @@ class RGPAdapter:
         self.u_c = np.clip(self.u_c, 0.0, 1.0)
         self.p_c = self.space.from_unit(self.u_c)
         return self.p_c.copy()
+
+    def avoid(self, t: float) -> None:
+        """A guard on the plant's outputs failed at the commanded parameters:
+        leave them and the target out of the reduced space (leave_out_nearest)
+        and head for the perceived optimum, without re-selecting for guard_hold
+        seconds.  (A safety extension, not part of the dissertation.)"""
+        self._require_reset()
+        t = float(t)
+        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
+            return
+        targets = () if self.target is None else (self.X[self.target],)
+        left_out = leave_out_nearest(self.X, self.mask, self.u_c, *targets)
+        self._moments = None
+        self.guard_events += 1
+        self.t_avoid = t
+        self.target = self._best_index()
+        self.t_select = t
+        log.info("guard at t = %.3f s: basis vectors %s left out; back to the perceived optimum", t, left_out)
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
         """RGP-C update with J_inst measured at p_c (SI) at time t, then
