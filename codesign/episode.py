@@ -196,24 +196,15 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     ic = [index[n] for n in FlightController.MEASURED]
     io = [index[n] for n in objective.MEASURED]
     i_pf = index["power_factor"]
-    spec = config.adapter
-    guards = [(index[n], lo, hi) for n, lo, hi in spec.guard] if spec else ()
-    adapter = spec.build(objective.sense, dt) if spec else None
-    adapted = tuple(spec.names) if spec else ()
-    if adapter is None:
-        win_start, win_end = config.window_bounds()
-    else:
-        _set_adapted(controller, adapted, spec.initial)
-        adapter.reset(list(spec.initial))
-        win_start, win_end = math.inf, math.inf
-        latest_start = config.duration - spec.settle - spec.eval_seconds  # force convergence here at the latest
+    inner = _Adaptation(config, objective.sense, controller, index) if config.adapter else None
+    adapted = inner.names if inner else ()
+    win_start, win_end = config.window_bounds() if inner is None else (math.inf, math.inf)
     trace_every = config.trace_every
     trace_names = ("time", *BAT_INPUTS, *names, *adapted)
     trace = []
     j_sum = pf_sum = 0.0
     n_window = 0
-    t_c = None
-    p = list(spec.initial) if spec else []
+    p = inner.p if inner else []
     wall = time.perf_counter()
     t = 0.0
     try:
@@ -221,27 +212,19 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         controller.reset()
         for k in range(n_steps):
             t = k * dt
-            adapting = adapter is not None and t_c is None and t >= spec.warmup
+            adapting = inner is not None and inner.adapting(t)
             if adapting:
-                p = _set_adapted(controller, adapted, adapter.propose(t).tolist())
+                p = inner.propose(t)
             u = controller(*[y[i] for i in ic]) + perturbation(t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
             y = plant.step(dt, u).tolist()
             t_end = t + dt
             j_inst = objective(*[y[i] for i in io])
-            if adapter is not None and t_c is None:
-                if not adapting:
-                    continue
-                for i, lo, hi in guards:
-                    if not lo <= y[i] <= hi:
-                        adapter.avoid(t_end)
-                adapter.observe(t_end, p, j_inst)
-                if adapter.converged or t_end >= latest_start - 1e-9:
-                    t_c, converged = t_end, adapter.converged
-                    p = _set_adapted(controller, adapted, adapter.best().tolist())
-                    win_start = t_c + spec.settle  # eq 51, after the switch's transient
-                    win_end = win_start + spec.eval_seconds
+            if inner is not None and inner.t_c is None:
+                if adapting:
+                    win_start, win_end = inner.observe(t_end, y, j_inst)
+                    p = inner.p
                 continue
             if win_start < t_end <= win_end + 1e-9:
                 # rectangle rule on the samples at the end of each step
@@ -262,17 +245,62 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     span = n_window * dt
     J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
     pf_mean = pf_sum / max(n_window, 1)
-    extra = {}
-    if adapter is not None:
-        mask = adapter.reduced_mask
-        extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
-                     optimum_variance=float(adapter.optimum_variance()),
-                     reduced_fraction=None if mask is None else float(mask.mean()),
-                     adapter_report=_surface_report(adapter, adapted))
+    extra = inner.result() if inner is not None else {}
     if not (math.isfinite(J) and span > 0):
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)
     return EpisodeResult("ok", J, pf_mean, t_final, wall, "", None, trace_names, trace, **extra)
+
+
+class _Adaptation:
+    """The inner loop's part of an episode, for both loops: from the end of
+    the warm-up the adapter moves the controller's parameters (``propose``,
+    then ``observe`` with the step's outputs and index) until it converges
+    at t_c, or until the latest start that still leaves the evaluation
+    window; the guard makes it avoid() parameters where a plant output left
+    its bounds."""
+
+    def __init__(self, config: EpisodeConfig, sense, controller, output_index):
+        spec = self.spec = config.adapter
+        self.adapter = spec.build(sense, config.dt)
+        self.names = tuple(spec.names)
+        self.controller = controller
+        self.guards = [(output_index[n], lo, hi) for n, lo, hi in spec.guard]
+        self.latest_start = config.duration - spec.settle - spec.eval_seconds  # converge here at the latest
+        self.t_c = None
+        self.converged = False
+        self.p = _set_adapted(controller, self.names, list(spec.initial))
+        self.adapter.reset(list(spec.initial))
+
+    def adapting(self, t) -> bool:
+        return self.t_c is None and t >= self.spec.warmup
+
+    def propose(self, t):
+        self.p = _set_adapted(self.controller, self.names, self.adapter.propose(t).tolist())
+        return self.p
+
+    def observe(self, t_end, y, j_inst):
+        """The sample at the end of a step; the evaluation window (start,
+        end) once converged, else (inf, inf)."""
+        for i, lo, hi in self.guards:
+            if not lo <= y[i] <= hi:
+                self.adapter.avoid(t_end)
+        self.adapter.observe(t_end, self.p, j_inst)
+        if not (self.adapter.converged or t_end >= self.latest_start - 1e-9):
+            return math.inf, math.inf
+        self.t_c, self.converged = t_end, self.adapter.converged
+        self.p = _set_adapted(self.controller, self.names, self.adapter.best().tolist())
+        start = self.t_c + self.spec.settle  # eq 51, after the switch's transient
+        return start, start + self.spec.eval_seconds
+
+    def result(self) -> dict:
+        """The EpisodeResult fields of the adaptation."""
+        mask = self.adapter.reduced_mask
+        return dict(controller=dict(zip(self.names, self.p)),
+                    convergence_time=self.t_c if self.converged else None,
+                    optimum_variance=float(self.adapter.optimum_variance()),
+                    reduced_fraction=None if mask is None else float(mask.mean()),
+                    adapter_report=_surface_report(self.adapter, self.names))
 
 
 def _set_adapted(controller, names, values):
@@ -398,25 +426,16 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     for i, n in enumerate((*names, *inputs, *signals, "t", *params_used)):
         position.setdefault(n, i)
     io = [position[n] for n in objective.MEASURED]
-    spec = config.adapter
-    adapter = spec.build(objective.sense, dt) if spec else None
-    adapted = tuple(spec.names) if spec else ()
-    guards = [(names.index(n), lo, hi) for n, lo, hi in spec.guard] if spec else ()
-    if adapter is None:
-        win_start, win_end = config.window_bounds()
-    else:
-        _set_adapted(controller, adapted, spec.initial)
-        adapter.reset(list(spec.initial))
-        win_start, win_end = math.inf, math.inf
-        latest_start = config.duration - spec.settle - spec.eval_seconds
+    inner = _Adaptation(config, objective.sense, controller, {n: i for i, n in enumerate(names)}) \
+        if config.adapter else None
+    adapted = inner.names if inner else ()
+    win_start, win_end = config.window_bounds() if inner is None else (math.inf, math.inf)
     trace_every = config.trace_every
     trace_names = ("time", *inputs, *names, *adapted)
     trace = []
     j_sum = 0.0
     n_window = 0
-    t_c = None
-    converged = False
-    p = list(spec.initial) if spec else []
+    p = inner.p if inner else []
     params = controller.params
     u = []
     wall = time.perf_counter()
@@ -426,9 +445,9 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         controller.reset()
         for k in range(n_steps):
             t = k * dt
-            adapting = adapter is not None and t_c is None and t >= spec.warmup
+            adapting = inner is not None and inner.adapting(t)
             if adapting:
-                p = _set_adapted(controller, adapted, adapter.propose(t).tolist())
+                p = inner.propose(t)
             u = controller(y, t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
@@ -436,18 +455,10 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             t_end = t + dt
             env = y + u + controller.refs + [t_end] + [params[n] for n in params_used]
             j_inst = objective(*[env[i] for i in io])
-            if adapter is not None and t_c is None:
-                if not adapting:
-                    continue
-                for i, lo, hi in guards:
-                    if not lo <= y[i] <= hi:
-                        adapter.avoid(t_end)
-                adapter.observe(t_end, p, j_inst)
-                if adapter.converged or t_end >= latest_start - 1e-9:
-                    t_c, converged = t_end, adapter.converged
-                    p = _set_adapted(controller, adapted, adapter.best().tolist())
-                    win_start = t_c + spec.settle  # eq 51, after the switch's transient
-                    win_end = win_start + spec.eval_seconds
+            if inner is not None and inner.t_c is None:
+                if adapting:
+                    win_start, win_end = inner.observe(t_end, y, j_inst)
+                    p = inner.p
                 continue
             if win_start < t_end <= win_end + 1e-9:
                 j_sum += j_inst
@@ -470,13 +481,7 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
         trace.append((t_final, *u, *y, *p))
     span = n_window * dt
     J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
-    extra = {}
-    if adapter is not None:
-        mask = adapter.reduced_mask
-        extra = dict(controller=dict(zip(adapted, p)), convergence_time=t_c if converged else None,
-                     optimum_variance=float(adapter.optimum_variance()),
-                     reduced_fraction=None if mask is None else float(mask.mean()),
-                     adapter_report=_surface_report(adapter, adapted))
+    extra = inner.result() if inner is not None else {}
     if not span > 0:
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)
