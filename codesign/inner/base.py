@@ -24,7 +24,7 @@ import numpy as np
 from ..bounds import checked_box
 
 __all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive", "check_memory",
-           "regular_grid", "flatness", "check_sense", "leave_out_nearest"]
+           "regular_grid", "flatness", "check_sense", "GuardedGrid"]
 
 log = logging.getLogger(__name__)
 
@@ -76,20 +76,39 @@ class Adapter(Protocol):
         ...
 
 
-def leave_out_nearest(X, mask, *points) -> list:
-    """The avoid() of the grid-based laws: a guard on the plant failed at
-    the commanded point on its way to a target (scaled).  Takes the grid
-    point nearest each of them out of the reduced space ``mask`` (in place),
-    never the last one left: the target, because the way there is unsafe,
-    and the commanded point, because the plant is at its limit there.
-    Returns the indices taken out."""
-    out = []
-    for u in points:
-        nearest = int(np.argmin(((X - u) ** 2).sum(axis=1)))
-        if mask[nearest] and mask.sum() > 1:
-            mask[nearest] = False
-            out.append(nearest)
-    return out
+class GuardedGrid:
+    """avoid() for the grid-based laws (RGP-C, entropy DoE): a guard on the
+    plant's outputs failed at the commanded parameters u_c on their way to
+    the present target.  The grid points nearest both leave the reduced
+    space ``mask`` (the plant is at its limit at u_c, and the way to the
+    target is unsafe; never the last point), and the law heads for its
+    perceived optimum for ``guard_hold`` seconds, during which it neither
+    selects a new target nor counts another avoid.  (A safety extension,
+    not part of the dissertation.)  A law provides X, mask, u_c, converged,
+    guard_hold, guard_events, t_avoid, _require_reset, _target_point() and
+    _retreat(t)."""
+
+    def avoid(self, t: float) -> None:
+        self._require_reset()
+        t = float(t)
+        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
+            return
+        left_out = []
+        for u in (self.u_c, self._target_point()):
+            if u is None:
+                continue
+            nearest = int(np.argmin(((self.X - u) ** 2).sum(axis=1)))
+            if self.mask[nearest] and self.mask.sum() > 1:
+                self.mask[nearest] = False
+                left_out.append(nearest)
+        self.guard_events += 1
+        self.t_avoid = t
+        self._retreat(t)
+        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
+
+    def retreating(self, t: float) -> bool:
+        """True for guard_hold seconds after an avoid."""
+        return self.t_avoid is not None and t - self.t_avoid < self.guard_hold
 
 
 def check_positive(name: str, value, allow_zero: bool = False, allow_inf: bool = False) -> float:

@@ -39,7 +39,7 @@ from collections import deque
 import numpy as np
 
 from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_points_per_dim, check_positive, check_sense,
-                   flatness, leave_out_nearest, regular_grid)
+                   flatness, regular_grid, GuardedGrid)
 
 __all__ = ["EntropyDoE", "quadratic_regressors", "linear_regressors"]
 
@@ -65,7 +65,7 @@ def quadratic_regressors(U: np.ndarray) -> np.ndarray:
 _REGRESSORS = {"quadratic": quadratic_regressors, "linear": linear_regressors}
 
 
-class EntropyDoE:
+class EntropyDoE(GuardedGrid):
     """Entropy-based DoE adaptation (Fig 13).
 
     Parameters
@@ -262,27 +262,18 @@ class EntropyDoE:
             return self.p_c.copy()
         h = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
-        if self.t_avoid is None or t - self.t_avoid >= self.guard_hold:
+        if not self.retreating(t):
             self.target = self._select(t)
         self.u_c = self.u_c + (1.0 - math.exp(-h / self.tau_f)) * (self.target - self.u_c)  # first-order filter
         self.history.append((t, self.u_c.copy()))
         self.p_c = self.space.from_unit(self.u_c)
         return self.p_c.copy()
 
-    def avoid(self, t: float) -> None:
-        """A guard on the plant's outputs failed at the commanded parameters:
-        leave them and the target out of the reduced set (leave_out_nearest)
-        and head for the perceived optimum for guard_hold seconds.  (A safety extension,
-        not part of the dissertation.)"""
-        self._require_reset()
-        t = float(t)
-        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
-            return
-        left_out = leave_out_nearest(self.X, self.mask, self.u_c, self.target)
-        self.guard_events += 1
-        self.t_avoid = t
+    def _target_point(self):
+        return self.target
+
+    def _retreat(self, t) -> None:
         self.target = self.X[self._best_index()].copy()
-        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
         """Entropy update (eq 55), RLS update (eqs 58-61), rejection (eq 62)

@@ -48,7 +48,7 @@ import scipy.special
 from filterpy.kalman import KalmanFilter
 
 from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_memory, check_points_per_dim, check_positive,
-                   check_sense, flatness, leave_out_nearest, regular_grid)
+                   check_sense, flatness, regular_grid, GuardedGrid)
 
 __all__ = ["se_kernel", "RGPCFilter", "RGPAdapter", "optimum_moments_mc", "optimum_moments_independent",
            "fit_hyperparameters"]
@@ -513,7 +513,7 @@ def fit_hyperparameters(U, y, length_scale=0.2, signal_var=1.0, noise_var=0.01, 
 
 # -- the adaptation law ----------------------------------------------------
 
-class RGPAdapter:
+class RGPAdapter(GuardedGrid):
     """RGP-C based real-time controller adaptation (section 4.4).
 
     Basis vectors: a regular grid of ``points_per_dim`` points per parameter
@@ -755,10 +755,9 @@ class RGPAdapter:
             return self.p_c.copy()
         elapsed = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
-        retreating = self.t_avoid is not None and t - self.t_avoid < self.guard_hold
-        if not retreating and (self.target is None or t - self.t_select >= self.select_every - 1e-12
-                               or not self.mask[self.target]
-                               or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
+        if not self.retreating(t) and (self.target is None or t - self.t_select >= self.select_every - 1e-12
+                                       or not self.mask[self.target]
+                                       or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
             self._select(t)
         delta = self.X[self.target] - self.u_c
         dist = float(np.linalg.norm(delta))
@@ -768,23 +767,13 @@ class RGPAdapter:
         self.p_c = self.space.from_unit(self.u_c)
         return self.p_c.copy()
 
-    def avoid(self, t: float) -> None:
-        """A guard on the plant's outputs failed at the commanded parameters:
-        leave them and the target out of the reduced space (leave_out_nearest)
-        and head for the perceived optimum, without re-selecting for guard_hold
-        seconds.  (A safety extension, not part of the dissertation.)"""
-        self._require_reset()
-        t = float(t)
-        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
-            return
-        targets = () if self.target is None else (self.X[self.target],)
-        left_out = leave_out_nearest(self.X, self.mask, self.u_c, *targets)
+    def _target_point(self):
+        return None if self.target is None else self.X[self.target]
+
+    def _retreat(self, t) -> None:
         self._moments = None
-        self.guard_events += 1
-        self.t_avoid = t
         self.target = self._best_index()
         self.t_select = t
-        log.info("guard at t = %.3f s: basis vectors %s left out; back to the perceived optimum", t, left_out)
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
         """RGP-C update with J_inst measured at p_c (SI) at time t, then
