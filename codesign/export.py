@@ -17,8 +17,14 @@ codesign.similarity -> one writer per format:
   controller and flow parameters as records).
 
 Start values inside the FMU are never edited: FMI does not allow it, the
-parameter set carries the changes.  Plant values are SI, in the FMU's own
-units; angles are radians.
+parameter set carries the changes.  Plant parameters are exported by the
+FMU's own variable names with values in the FMU's declared units (a
+scenario's ``[plant.map]`` names and typed units are translated back: the
+FMU receives exactly these values), each with the scenario's name beside
+it; FMI 3.0 array elements (``A[2,1]``) are kept as elements where the
+format can hold them (JSON, CSV), assembled into whole arrays where it sets
+whole variables (MAT, Modelica) and refused by SSP 1.0, which binds scalar
+variables only.  Controller and flow parameters are SI (angles in radians).
 """
 from __future__ import annotations
 
@@ -38,8 +44,8 @@ from . import __version__
 from .errors import CodesignError
 from .study import file_sha256
 
-__all__ = ["FORMATS", "ExportError", "Entry", "Export", "collect", "write", "export_run", "read_ssv",
-           "simulate_ssp", "modelica_unit"]
+__all__ = ["FORMATS", "ExportError", "Entry", "Export", "collect", "write", "export_run", "check_format",
+           "read_ssv", "simulate_ssp", "modelica_unit"]
 
 log = logging.getLogger(__name__)
 
@@ -62,12 +68,17 @@ class ExportError(CodesignError, ValueError):
 
 @dataclass
 class Entry:
-    """One exported parameter.  ``value`` is SI (for plant parameters: the
-    FMU's unit); ``typed_value`` is as a scenario file types it (degrees for
-    angles).  ``origin``: optimised (outer loop), adapted (inner loop),
-    scenario (set in the scenario file), default (the FMU's start value or
-    codesign's default).  With --scale: ``law`` and ``factor`` (value =
-    run value * factor)."""
+    """One exported parameter.  ``name`` is, for a plant parameter, the
+    FMU's variable (or FMI 3.0 array element, ``A[2,1]``) and ``value`` is
+    in the FMU's declared ``unit``, the value the FMU receives; controller
+    and flow values are SI.  ``typed_value`` is as the scenario types it, in
+    ``typed_unit`` (a ``[plant.map]`` unit; degrees for angles).
+    ``codesign_name``: the scenario's name (a ``[plant.map]`` key, or the
+    FMU's name when unmapped).  ``array`` and ``index``: the array and the
+    1-based indices of an element.  ``origin``: optimised (outer loop),
+    adapted (inner loop), scenario (set in the scenario file), default (the
+    FMU's start value or codesign's default).  With --scale: ``law`` and
+    ``factor`` (value = run value * factor)."""
     name: str
     kind: str
     value: float
@@ -78,8 +89,16 @@ class Entry:
     description: str = ""
     law: str | None = None
     factor: float | None = None
+    codesign_name: str = ""
+    array: str | None = None
+    index: list | None = None
     base_unit: dict = field(default_factory=dict, repr=False)  # SI exponents of unit (None: unknown)
     value_type: str = "Real"  # Real, Integer or Boolean (the SSV element)
+    unit_factor: float = field(default=1.0, repr=False)  # SI = unit_factor * value + unit_offset
+    unit_offset: float = field(default=0.0, repr=False)
+
+
+_HIDDEN = ("base_unit", "unit_factor", "unit_offset")  # not written to JSON
 
 
 @dataclass
@@ -93,6 +112,7 @@ class Export:
     provenance: dict
     scale: float | None = None
     warnings: list = field(default_factory=list)
+    arrays: dict = field(default_factory=dict)  # FMI 3.0 array -> {"shape", "start" (FMU units) or None}
 
     def of(self, kind) -> list:
         return [e for e in self.entries if e.kind == kind]
@@ -104,7 +124,7 @@ class Export:
 # -- collecting ----------------------------------------------------------------
 
 def _load_run(run_dir: pathlib.Path):
-    """(result.json, the scenario as run)."""
+    """(result.json, the scenario as run, the study's FMU)."""
     from .scenario import load_scenario
     from .store import Store
 
@@ -130,21 +150,31 @@ def _load_run(run_dir: pathlib.Path):
         store.close()
     if text is None:
         raise ExportError(f"{run_dir / 'study.sqlite'}: holds no scenario (meta scenario_text)")
+    if fmu and not str(fmu).startswith("bundled:"):
+        # the FMU the study ran (its own or a --fmu replacement): the scenario is checked against it
+        fmu_path = _fmu_of(run_dir, result, [fmu])
+        scenario = load_scenario(source, mode=overrides.get("mode"), assignments=overrides.get("assignments", ()),
+                                 text=text, fmu=fmu_path)
+        scenario.fmu = str(fmu_path)
+        return result, scenario, fmu_path
     scenario = load_scenario(source, mode=overrides.get("mode"), assignments=overrides.get("assignments", ()),
                              text=text)
     if fmu:
         scenario.fmu = fmu
-    return result, scenario
-
-
-def _fmu_of(run_dir, result, scenario) -> pathlib.Path:
-    """The study's FMU, checked against the sha256 it ran with."""
-    want = result.get("fmu_sha256")
-    candidates = [pathlib.Path(result["fmu"])] if result.get("fmu") else []
+    extra = []
     try:
-        candidates.append(pathlib.Path(scenario.fmu_path()))
+        extra.append(scenario.fmu_path())
     except CodesignError as exc:
         log.warning("%s", exc)
+    return result, scenario, _fmu_of(run_dir, result, extra)
+
+
+def _fmu_of(run_dir, result, more=()) -> pathlib.Path:
+    """The study's FMU (result.json's, else one of ``more``), checked against
+    the sha256 it ran with."""
+    want = result.get("fmu_sha256")
+    candidates = [pathlib.Path(result["fmu"])] if result.get("fmu") else []
+    candidates += [pathlib.Path(p) for p in more if pathlib.Path(p) not in candidates]
     for path in candidates:
         if path.is_file() and (want is None or file_sha256(path) == want):
             return path
@@ -166,13 +196,176 @@ def _unit_base(unit, fmu_units):
         return None
 
 
+def _unit_decl(unit, fmu_units):
+    """(SI base-unit exponents or None, factor, offset) of a unit: the FMU's
+    definition (SI = factor * value + offset), else the unit string parsed."""
+    base = _unit_base(unit, fmu_units)
+    d = fmu_units.get(unit) if unit else None
+    if d is None:
+        return base, 1.0, 0.0
+    factor = d.get("factor")
+    return base, 1.0 if factor is None else float(factor), float(d.get("offset") or 0.0)
+
+
 _VALUE_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Boolean",
                 **{t: "Integer" for t in ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
                                           "UInt64")}}
+_FLOAT_TYPES = ("Real", "Float64", "Float32")
 
 
 def _si_unit(spec):
     return "rad" if spec.unit == "deg" else spec.unit
+
+
+def _internal_unit(desc, ref) -> str:
+    """The unit of a variable's internal value (codesign.units): the typed
+    unit when it converts by factor 1, else the SI unit of the FMU's."""
+    from .units import si_name
+
+    u = ref.unit
+    if u.factor == 1.0:
+        return u.name
+    fmu = desc.units.get(ref.info.unit)
+    return si_name(fmu.exponents) if fmu is not None else ("rad" if u.name == "deg" else ref.info.unit or "")
+
+
+def _describe(run_dir, fmu_path):
+    from .errors import FMUError
+    from .plant import describe_fmu
+
+    try:
+        return describe_fmu(fmu_path)
+    except FMUError as exc:
+        raise ExportError(f"{run_dir}: {exc}") from None
+
+
+def _element_index(info, flat) -> list:
+    import numpy as np
+
+    return [int(i) + 1 for i in np.unravel_index(flat, info.shape)]
+
+
+def _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays) -> list:
+    """The plant parameters by the FMU's names, in its units: the
+    scenario's values with the optimum over them (codesign names and typed
+    units of [plant.map] resolved as plant.FMUPlant resolves them; a whole
+    FMI 3.0 array becomes one entry per element, later values overriding
+    earlier ones as they do when the plant is set); with ``scale`` every
+    other settable parameter too, at the FMU's start value."""
+    from .errors import FMUError
+    from .plant import VariableRef
+
+    spec = scenario.plant_spec
+    name_map = dict(spec.name_map) if spec is not None else {}
+    typed_units = dict(spec.units) if spec is not None else {}
+    codesign_of = {}
+    for key, target in name_map.items():
+        codesign_of.setdefault(target, key)
+    plant = dict(scenario.plant)
+    plant.update(best.get("plant_si", {}))
+    optimised = set(best.get("plant_si", {}))
+    found = {}  # FMU (element) name -> Entry
+
+    def entry(ref, q, codesign_name, origin, fmu_value=None):
+        var = ref.info
+        unit = var.unit or ""
+        base, factor, offset = _unit_decl(unit, info.units)
+        element = ref.index is not None
+        if element:
+            arrays.setdefault(var.name, {"shape": tuple(var.shape), "start": var.start_values, "unit": unit})
+        found[ref.fmu_name] = Entry(
+            ref.fmu_name, "plant", float(ref.unit.to_fmu(q) if fmu_value is None else fmu_value), unit,
+            float(ref.unit.from_internal(q)), ref.unit.name,
+            origin, var.description, codesign_name=codesign_name, array=var.name if element else None,
+            index=_element_index(var, ref.index) if element else None, base_unit=base, value_type="Real",
+            unit_factor=factor, unit_offset=offset)
+
+    for name, value in plant.items():
+        target = name_map.get(name)
+        shown = f"{name} (FMU variable {target})" if target and target != name else name
+        try:
+            ref = desc.resolve(name, target, typed_units.get(name))
+        except FMUError as exc:
+            reason = str(exc).replace(f"{fmu_path}: ", "")
+            raise ExportError(f"{run_dir}: plant parameter {shown}: {reason} ({fmu_path})") from None
+        var = ref.info
+        if var.causality != "parameter" or var.variability not in ("fixed", "tunable") or \
+                var.type not in _FLOAT_TYPES:
+            raise ExportError(f"{run_dir}: plant parameter {shown}: a {var.variability} {var.causality} of type "
+                              f"{var.type}, not a settable floating-point parameter ({fmu_path})")
+        origin = "optimised" if name in optimised else "scenario"
+        if ref.scalar:
+            entry(ref, float(value), name, origin)
+            continue
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if len(values) != var.size:
+            raise ExportError(f"{run_dir}: plant parameter {shown}: the array {var.name} has {var.size} elements, "
+                              f"the run gives {len(values)} values ({fmu_path})")
+        for i, q in enumerate(values):
+            entry(VariableRef(name, var, i, ref.unit), float(q), name, origin)
+
+    if scale is not None:  # every settable parameter, at the FMU's start value where the run did not set it
+        for v in info.parameters:
+            if not v.settable:
+                continue
+            var = desc.variables.get(v.name)
+            if var is not None and var.shape:
+                ref = desc.resolve(v.name)
+                if var.start_values is None or var.type not in _FLOAT_TYPES:
+                    if not any(e.array == v.name for e in found.values()):
+                        log.warning("%s: %s is an array without numeric start values; left out of the export",
+                                    fmu_path, v.name)
+                    continue
+                for i, f in enumerate(var.start_values):
+                    el = VariableRef(v.name, var, i, ref.unit)
+                    if el.fmu_name not in found:
+                        entry(el, el.unit.from_fmu(f), codesign_of.get(el.fmu_name, el.fmu_name), "default", f)
+                continue
+            if v.name in found:
+                continue
+            value_type = _VALUE_TYPES.get(v.type)
+            if value_type is None:
+                log.warning("%s: %s is a %s parameter; left out of the export", fmu_path, v.name, v.type)
+                continue
+            if not isinstance(v.start, (int, float)):
+                log.warning("%s: %s has no numeric start value; left out of the export", fmu_path, v.name)
+                continue
+            if value_type == "Real" and var is not None:
+                ref = desc.resolve(v.name)
+                entry(ref, ref.unit.from_fmu(float(v.start)), codesign_of.get(v.name, v.name), "default",
+                      float(v.start))
+                continue
+            unit = v.unit or ""
+            base, factor, offset = _unit_decl(unit, info.units)
+            found[v.name] = Entry(v.name, "plant", float(v.start), unit, float(v.start), unit, "default",
+                                  v.description, codesign_name=codesign_of.get(v.name, v.name), base_unit=base,
+                                  value_type=value_type, unit_factor=factor, unit_offset=offset)
+    order = {name: i for i, name in enumerate(desc.variables)}
+    return sorted(found.values(), key=lambda e: (order.get(e.array or e.name, len(order)), e.index or []))
+
+
+def _controller_units(desc, scenario) -> dict:
+    """Generic-controller parameters typed in a measurement's unit that
+    converts (a set-point typed in mm): name -> the unit of its SI value."""
+    from .errors import FMUError
+    from .generic import LOOP_FIELDS
+
+    control = getattr(scenario, "control", None)
+    if control is None:
+        return {}
+    spec = scenario.plant_spec
+    name_map = dict(spec.name_map) if spec is not None else {}
+    typed_units = dict(spec.units) if spec is not None else {}
+    out = {}
+    for lp in control.loops:
+        try:
+            ref = desc.resolve(lp.measure, name_map.get(lp.measure), typed_units.get(lp.measure))
+        except FMUError:
+            continue
+        for short in lp.fields():
+            if LOOP_FIELDS[short][4] == "y":
+                out[lp.parameter(short)] = _internal_unit(desc, ref)
+    return out
 
 
 def collect(run_dir, scale=None, laws="dissertation") -> Export:
@@ -182,46 +375,16 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     exported, since the lab-scale defaults of the FMU are not those of
     another scale)."""
     from .fmuinfo import read_fmu_info
-    from .flight.parameters import DEG, PERTURBATION_PARAMETERS
-    from .similarity import TIME_LAW, check_scalable, law_for
+    from .flight.parameters import PERTURBATION_PARAMETERS
+    from .similarity import TIME_LAW, SimilarityError, check_scalable, law_for
 
     run_dir = pathlib.Path(run_dir)
-    result, scenario = _load_run(run_dir)
+    result, scenario, fmu_path = _load_run(run_dir)
     best = result["best"]
-    fmu_path = _fmu_of(run_dir, result, scenario)
     info = read_fmu_info(fmu_path)
-    entries = []
-
-    # plant: the scenario's values, the optimum over them; with --scale every settable parameter
-    plant = dict(scenario.plant)
-    plant.update(best.get("plant_si", {}))
-    optimised = set(best.get("plant_si", {}))
-    names = list(plant)
-    if scale is not None:
-        names += [v.name for v in info.parameters if v.settable and v.name not in plant]
-    order = {v.name: i for i, v in enumerate(info.variables)}
-    for name in sorted(names, key=lambda n: order.get(n, len(order))):
-        var = info.variable(name)
-        if var is None or not var.settable or var.is_array:
-            why = "not a variable of the FMU" if var is None else (
-                "an array" if var.is_array else f"a {var.variability} {var.causality}, not a settable parameter")
-            raise ExportError(f"{run_dir}: plant parameter {name}: {why} ({fmu_path})")
-        value_type = _VALUE_TYPES.get(var.type)
-        if value_type is None:
-            log.warning("%s: %s is a %s parameter; left out of the export", fmu_path, name, var.type)
-            continue
-        if name in plant:
-            value = float(plant[name])
-            origin = "optimised" if name in optimised else "scenario"
-        elif isinstance(var.start, (int, float)):
-            value, origin = float(var.start), "default"
-        else:
-            log.warning("%s: %s has no numeric start value; left out of the export", fmu_path, name)
-            continue
-        unit = var.unit or ""
-        typed_unit, factor = ("deg", DEG) if unit == "rad" else (unit, 1.0)
-        entries.append(Entry(name, "plant", value, unit, value / factor, typed_unit, origin, var.description,
-                             base_unit=_unit_base(unit, info.units), value_type=value_type))
+    desc = _describe(run_dir, fmu_path)
+    arrays = {}
+    entries = _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
 
     # controller: every parameter as run, the optimum (adapted by the inner loop or a design variable) over them
     controller = dict(scenario.controller)
@@ -229,6 +392,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     adapted = set(scenario.adapter.names) if scenario.adapter else set()
     design_controller = {n for n, k in zip(scenario.design.names, scenario.design.kinds) if k == "controller"} \
         if scenario.design else set()
+    si_units = _controller_units(desc, scenario)
     for kind, values, specs in (("controller", controller, scenario.controller_specs),
                                 ("flow", scenario.perturbation, PERTURBATION_PARAMETERS)):
         for name, value in values.items():
@@ -241,22 +405,45 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
                 origin = "default"
             else:
                 origin = "scenario"
-            unit = _si_unit(spec) if spec else ""
+            if spec is None:
+                unit = ""
+            elif spec.factor != 1.0 and spec.unit != "deg" and name in si_units:
+                unit = si_units[name]  # typed in a converted unit (mm): the value is SI (m)
+            else:
+                unit = _si_unit(spec)
+            base, factor, offset = _unit_decl(unit, info.units)
             entries.append(Entry(name, kind, float(value), unit, spec.from_si(value) if spec else float(value),
                                  spec.unit if spec else "", origin, spec.description if spec else "",
-                                 base_unit=_unit_base(unit, {})))
+                                 codesign_name=name, base_unit=base, unit_factor=factor, unit_offset=offset))
 
     objective = _objective(result, scenario)
     L = None
     if scale is not None:
         L = float(scale)
-        check_scalable([(e.kind, e.name) for e in entries] + [("objective", k) for k in objective["weights"]], L,
-                       laws)
+
+        def law_name(e):  # a mapped plant parameter by the scenario's name (a vendor BAT's body.xcm is x_cm)
+            if e.kind == "plant" and law_for(e.kind, e.codesign_name, laws) is not None:
+                return e.codesign_name
+            return e.name
+
+        try:
+            check_scalable([(e.kind, law_name(e)) for e in entries] +
+                           [("objective", k) for k in objective["weights"]], L, laws)
+        except SimilarityError as exc:
+            if info.model_name != "BAT" and "no similarity law" in str(exc):
+                raise SimilarityError(
+                    f"{exc}.  --scale applies the dynamic-similarity laws of dissertation section 2.4, defined "
+                    f"for the bundled BAT's parameters only; {fmu_path.name} (model {info.model_name or '?'}) "
+                    f"is not the BAT: export without --scale") from None
+            raise
         for e in entries:
-            law = law_for(e.kind, e.name, laws)
+            law = law_for(e.kind, law_name(e), laws)
             if e.value_type != "Real" and law.exponent != 0:
                 raise ExportError(f"{run_dir}: plant parameter {e.name} is {e.value_type}: its law {law.text} "
                                   f"cannot scale it to L = {L:g}")
+            if e.unit_offset and law.exponent != 0:
+                raise ExportError(f"{run_dir}: plant parameter {e.name} is in {e.unit}, a unit with an offset: "
+                                  f"its law {law.text} cannot scale it to L = {L:g}")
             e.factor = law.factor(L)
             e.law = f"{law.text} ({law.source})"
             e.value *= e.factor
@@ -278,15 +465,17 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
                                        f"L = {L:g} (--laws froude does; docs/exports.md)")
     warnings = []
     for e in entries:
-        var = info.variable(e.name) if e.kind == "plant" else None
+        var = desc.variables.get(e.array or e.name) if e.kind == "plant" else None
         if var is None:
             continue
-        lo, hi = (x if isinstance(x, float) else None for x in (var.min, var.max))
+        lo, hi = var.min, var.max
         if (lo is not None and e.value < lo) or (hi is not None and e.value > hi):
-            warnings.append(f"{e.name} = {e.value:g} {e.unit} is outside the FMU's declared range "
+            label = e.name if e.codesign_name in ("", e.name) else f"{e.name} ({e.codesign_name})"
+            warnings.append(f"{label} = {e.value:g} {e.unit} is outside the FMU's declared range "
                             f"[{'' if lo is None else f'{lo:g}'}, {'' if hi is None else f'{hi:g}'}]: "
                             "a tool that checks ranges will refuse it")
     text = scenario.text or ""
+    spec = scenario.plant_spec
     provenance = {
         "study": result.get("name", scenario.name), "run_dir": str(run_dir.resolve()),
         "scenario": result.get("scenario", scenario.source),
@@ -296,11 +485,13 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         "model_name": info.model_name, "fmi_version": info.fmi_version, "study_status": result.get("status"),
         "study_finished": result.get("finished"), "study_codesign_version": result.get("codesign_version"),
         "seed": result.get("seed"), "strategy": result.get("strategy"),
+        "name_map": (dict(spec.name_map) or None) if spec is not None else None,
+        "typed_units": (dict(spec.units) or None) if spec is not None else None,
         "exported": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "codesign_version": __version__, "scale": L, "laws": laws if L is not None else None,
     }
     return Export(result.get("name", scenario.name), info.model_name or "Model", fmu_path, info, entries, objective,
-                  provenance, L, warnings)
+                  provenance, L, warnings, arrays)
 
 
 def _objective(result, scenario) -> dict:
@@ -323,6 +514,27 @@ def _objective(result, scenario) -> dict:
 
 def _num(x) -> str:
     return repr(float(x))
+
+
+def _xs_double(x) -> str:
+    """A float in the XML Schema lexical form (INF, -INF, NaN for the non-finite)."""
+    x = float(x)
+    if math.isfinite(x):
+        return repr(x)
+    return "NaN" if math.isnan(x) else ("INF" if x > 0 else "-INF")
+
+
+def _json_safe(obj):
+    """JSON has no infinities: non-finite floats (a generic loop's default
+    output limits, -inf and inf) are written as the strings "inf", "-inf",
+    "nan" (``float()`` reads them back)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
 
 
 def _slug(name):
@@ -354,6 +566,7 @@ def export_run(run_dir, fmt, out=None, scale=None, laws="dissertation", warn=Non
         path = pathlib.Path(out)
         if path.is_dir() or str(out).endswith(("/", os.sep)):
             path = default_path(export, fmt, path)
+    check_format(export, fmt, path)
     path.parent.mkdir(parents=True, exist_ok=True)
     write(export, fmt, path)
     for w in export.warnings:
@@ -361,8 +574,71 @@ def export_run(run_dir, fmt, out=None, scale=None, laws="dissertation", warn=Non
     return path
 
 
+def check_format(export: Export, fmt: str, path) -> None:
+    """Raises ExportError when the format cannot hold the export: an FMI
+    3.0 array element in an SSP parameter set (SSP 1.0 binds scalar
+    variables by name), a MAT or Modelica file (which set whole arrays) of
+    an array whose other elements have no start values."""
+    if fmt in ("ssv", "ssp"):
+        for e in export.of("plant"):
+            if e.array is not None:
+                shape = "x".join(map(str, export.arrays[e.array]["shape"]))
+                raise ExportError(
+                    f"{path}: plant parameter {_label(e)}: an element of the FMI 3.0 array {e.array} ({shape}); "
+                    f"an SSP 1.0 parameter set binds scalar FMU variables by name and has no array values, and "
+                    f"the FMU has no variable named {e.name}: export it with --format json, csv, mat or modelica")
+    elif fmt in ("mat", "modelica"):
+        _plant_fields(export, path, fmt)
+
+
+def _label(e) -> str:
+    """A plant parameter named by the FMU and, if it differs, by the scenario."""
+    return e.name if e.codesign_name in ("", e.name) else f"{e.name} ({e.codesign_name} in the scenario)"
+
+
+def _plant_fields(export, path, fmt) -> list:
+    """The plant parameters as whole FMU variables, for formats that set
+    whole variables: [(FMU name, value (a float, or a numpy array of the
+    array's shape), unit, value type, the scenario's names)], FMI 3.0 array
+    elements assembled into their arrays with the elements the run did not
+    set at the FMU's start values (as the run set them)."""
+    import numpy as np
+
+    out, arrays = [], {}
+    for e in export.of("plant"):
+        if e.array is None:
+            out.append([e.name, e.value, e.unit, e.value_type, e.codesign_name])
+            continue
+        if e.array not in arrays:
+            meta = export.arrays[e.array]
+            start = meta["start"]
+            n = int(np.prod(meta["shape"]))
+            arrays[e.array] = {"values": list(start) if start is not None else [None] * n, "shape": meta["shape"],
+                               "names": {}, "first": e}
+            out.append([e.array, None, e.unit, e.value_type, None])
+        a = arrays[e.array]
+        a["values"][int(np.ravel_multi_index([i - 1 for i in e.index], a["shape"]))] = e.value
+        a["names"][e.name] = e.codesign_name
+    for row in out:
+        a = arrays.get(row[0]) if row[1] is None else None
+        if a is None:
+            continue
+        if any(v is None for v in a["values"]):
+            raise ExportError(f"{path}: plant parameter {_label(a['first'])}: a {fmt} file sets the whole FMI 3.0 "
+                              f"array {row[0]}, and the FMU declares no start values for its other elements: "
+                              "export it with --format json or csv")
+        row[1] = np.array(a["values"], dtype=float).reshape(a["shape"])
+        names = set(a["names"].values())
+        if len(names) == 1 and len(a["names"]) == row[1].size:
+            row[4] = names.pop()  # the whole array under one scenario name
+        else:
+            row[4] = ", ".join(f"{k}: {v}" for k, v in a["names"].items())
+    return [tuple(r) for r in out]
+
+
 def write(export: Export, fmt: str, path) -> pathlib.Path:
     path = pathlib.Path(path)
+    check_format(export, fmt, path)
     {"ssv": write_ssv, "ssp": write_ssp, "json": write_json, "csv": write_csv, "mat": write_mat,
      "modelica": write_modelica}[fmt](export, path)
     log.info("wrote %s", path)
@@ -371,38 +647,41 @@ def write(export: Export, fmt: str, path) -> pathlib.Path:
 
 def _document(export) -> dict:
     return {"format": "codesign.export", "format_version": 1, "model": export.model_name,
-            "parameters": [{k: v for k, v in asdict(e).items() if k != "base_unit"} for e in export.entries],
+            "parameters": [{k: v for k, v in asdict(e).items() if k not in _HIDDEN} for e in export.entries],
             "values": {kind: export.values(kind) for kind in KINDS},
             "objective": export.objective, "provenance": export.provenance}
 
 
 def write_json(export, path):
-    pathlib.Path(path).write_text(json.dumps(_document(export), indent=2, allow_nan=False) + "\n")
+    pathlib.Path(path).write_text(json.dumps(_json_safe(_document(export)), indent=2, allow_nan=False) + "\n")
 
 
-CSV_COLUMNS = ("name", "kind", "value", "unit", "typed_value", "typed_unit", "origin", "law", "description")
+CSV_COLUMNS = ("name", "kind", "value", "unit", "typed_value", "typed_unit", "origin", "law", "description",
+               "codesign_name")
 
 
 def write_csv(export, path):
-    """One row per parameter (kind plant, controller or flow), one row of kind
-    objective (name J), then one row of kind provenance per field (its text in
-    the value column)."""
+    """One row per parameter (kind plant, controller or flow; plant rows by
+    the FMU's names and units, FMI 3.0 array elements as ``A[2,1]``, the
+    scenario's name in codesign_name), one row of kind objective (name J),
+    then one row of kind provenance per field (its text in the value
+    column)."""
     obj = export.objective
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
         for e in export.entries:
             w.writerow([e.name, e.kind, _num(e.value), e.unit, _num(e.typed_value), e.typed_unit, e.origin,
-                        e.law or "", e.description])
+                        e.law or "", e.description, e.codesign_name])
         w.writerow(["J", "objective", "" if obj["value"] is None else _num(obj["value"]), obj["unit"],
-                    "" if obj["value"] is None else _num(obj["value"]), obj["unit"], "", "", _objective_text(obj)])
+                    "" if obj["value"] is None else _num(obj["value"]), obj["unit"], "", "", _objective_text(obj), ""])
         if obj.get("expected_value") is not None:
             w.writerow(["J_expected", "objective", _num(obj["expected_value"]), obj["unit"],
-                        _num(obj["expected_value"]), obj["unit"], "", "", obj["scale_note"]])
+                        _num(obj["expected_value"]), obj["unit"], "", "", obj["scale_note"], ""])
         for key, value in export.provenance.items():
             w.writerow([key, "provenance", "" if value is None else (value if isinstance(value, str)
                                                                      else json.dumps(value)),
-                        "", "", "", "", "", ""])
+                        "", "", "", "", "", "", ""])
 
 
 def _objective_text(obj) -> str:
@@ -431,19 +710,26 @@ def _mat_value(value):
 
 
 def write_mat(export, path):
-    """A MATLAB file (scipy.io.savemat, format 5): structs ``plant``,
-    ``controller``, ``flow`` (field = parameter, SI value), ``units`` and
-    ``names`` (the original names, where a field name had to differ) per
-    kind, ``objective`` and ``provenance``."""
+    """A MATLAB file (scipy.io.savemat, format 5): structs ``plant`` (field
+    = FMU variable, its value in the FMU's unit; an FMI 3.0 array whole, in
+    its shape), ``controller``, ``flow`` (field = parameter, SI value),
+    ``units`` and ``names`` (the original names, where a field name had to
+    differ) per kind, ``codesign_names.plant`` (field -> the scenario's
+    name), ``objective`` and ``provenance``."""
     import numpy as np
     from scipy.io import savemat
 
     data = {}
-    for kind in KINDS:
+    plant = _plant_fields(export, path, "mat")
+    data["plant"] = {_mat_name(n): v if isinstance(v, np.ndarray) else float(v) for n, v, _, _, _ in plant}
+    data["units"] = {"plant": {_mat_name(n): u for n, _, u, _, _ in plant}}
+    data["names"] = {"plant": np.array([n for n, _, _, _, _ in plant], dtype=object)}
+    data["codesign_names"] = {"plant": {_mat_name(n): c for n, _, _, _, c in plant}}
+    for kind in KINDS[1:]:
         entries = export.of(kind)
         data[kind] = {_mat_name(e.name): float(e.value) for e in entries}
-        data.setdefault("units", {})[kind] = {_mat_name(e.name): e.unit for e in entries}
-        data.setdefault("names", {})[kind] = np.array([e.name for e in entries], dtype=object)
+        data["units"][kind] = {_mat_name(e.name): e.unit for e in entries}
+        data["names"][kind] = np.array([e.name for e in entries], dtype=object)
     obj = export.objective
     data["objective"] = {"kind": obj["kind"], "sense": obj["sense"],
                          "value": np.nan if obj["value"] is None else float(obj["value"]), "unit": obj["unit"],
@@ -483,12 +769,24 @@ def _mo_name(name):
     return "'" + name.replace("\\", "\\\\").replace("'", "\\'") + "'"
 
 
-def _mo_value(e):
-    if e.value_type == "Integer":
-        return str(int(e.value))
-    if e.value_type == "Boolean":
-        return "true" if e.value else "false"
-    return _num(e.value)
+def _mo_value(value, value_type="Real"):
+    if getattr(value, "ndim", 0):
+        return "{" + ", ".join(_mo_value(v, value_type) for v in value) + "}"
+    if value_type == "Integer":
+        return str(int(value))
+    if value_type == "Boolean":
+        return "true" if value else "false"
+    return _mo_num(value)
+
+
+def _mo_num(x) -> str:
+    """A Modelica real literal (infinities as Modelica.Constants.inf)."""
+    x = float(x)
+    if math.isfinite(x):
+        return repr(x)
+    if math.isnan(x):
+        raise ExportError("NaN has no Modelica literal")
+    return ("" if x > 0 else "-") + "Modelica.Constants.inf"
 
 
 def _mo_string(text):
@@ -497,19 +795,25 @@ def _mo_string(text):
 
 def write_modelica(export, path):
     """Modelica text: a modifier of the FMU's model with the plant
-    parameters (``BAT(x_cm = 0.432, K_A = 0.64)``), then the controller and
-    flow parameters as records, the objective and provenance as comments."""
+    parameters by the FMU's names in its units (``BAT(x_cm = 0.432, K_A =
+    0.64)``; an FMI 3.0 array whole, ``A = {{0.0, 1.0}, {-6.0, -0.4}}``; a
+    name the scenario maps gets the scenario's name as its description,
+    ``c = 3.0 "damping"``), then the controller and flow parameters as
+    records, the objective and provenance as comments."""
     p, obj = export.provenance, export.objective
     model = export.model_name
     short = _mat_name(model.split(".")[-1])
     lines = [f"// codesign export of study {p['study']!r}: the plant parameters as a modifier of {model},",
-             "// the controller and flow parameters as records.  SI values (the FMU's units; angles in rad).",
+             "// the controller and flow parameters as records.  Plant values in the FMU's declared units,",
+             "// controller and flow values SI (angles in rad).",
              f"// objective: J = {obj['value']!r} {obj['unit']}, {_objective_text(obj)}"]
-    for key in ("scenario", "fmu", "fmu_sha256", "study_finished", "exported", "codesign_version", "scale", "laws"):
-        if p[key] is not None:
-            lines.append(f"// {key}: {p[key]}")
-    plant = export.of("plant")
-    mods = [f"{_mo_name(e.name)} = {_mo_value(e)}" for e in plant]
+    for key in ("scenario", "fmu", "fmu_sha256", "study_finished", "exported", "codesign_version", "scale", "laws",
+                "name_map", "typed_units"):
+        if p.get(key) is not None:
+            lines.append(f"// {key}: {json.dumps(p[key]) if isinstance(p[key], dict) else p[key]}")
+    plant = _plant_fields(export, path, "modelica")
+    mods = [f"{_mo_name(n)} = {_mo_value(v, t)}" + (f" {_mo_string(c)}" if c and c != n else "")
+            for n, v, _, t, c in plant]
     if len(mods) <= 4:
         lines.append(f"{model}({', '.join(mods)})")
     else:
@@ -523,7 +827,7 @@ def write_modelica(export, path):
         for e in entries:
             unit = f'(unit = "{modelica_unit(e.base_unit)}")' if e.base_unit is not None else ""
             comment = _mo_string((e.description + " " if e.description else "") + f"[{e.origin}]")
-            lines.append(f"  parameter Real {_mo_name(e.name)}{unit} = {_num(e.value)} {comment};")
+            lines.append(f"  parameter Real {_mo_name(e.name)}{unit} = {_mo_num(e.value)} {comment};")
         lines.append(f"end {record};")
     pathlib.Path(path).write_text("\n".join(lines) + "\n")
 
@@ -537,13 +841,18 @@ def _units_element(tag, entries):
     units = {}
     for e in entries:
         if e.unit and e.base_unit is not None:
-            units.setdefault(e.unit, e.base_unit)
+            units.setdefault(e.unit, (e.base_unit, e.unit_factor, e.unit_offset))
     if not units:
         return None
     el = etree.Element(tag)
-    for name, base in units.items():
+    for name, (base, factor, offset) in units.items():
         u = etree.SubElement(el, f"{{{NS['ssc']}}}Unit", name=name)
-        etree.SubElement(u, f"{{{NS['ssc']}}}BaseUnit", {k: str(base[k]) for k in _BASE_ORDER if base.get(k)})
+        attrs = {k: str(base[k]) for k in _BASE_ORDER if base.get(k)}
+        if factor != 1.0:
+            attrs["factor"] = _num(factor)
+        if offset != 0.0:
+            attrs["offset"] = _num(offset)
+        etree.SubElement(u, f"{{{NS['ssc']}}}BaseUnit", attrs)
     return el
 
 
@@ -558,13 +867,16 @@ def _parameter_set(name, entries, description, export, top=False):
     params = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")
     for e in entries:
         p = etree.SubElement(params, f"{{{NS['ssv']}}}Parameter", name=e.name)
-        if e.description:
-            p.set("description", e.description)
+        description = e.description
+        if e.kind == "plant" and e.codesign_name not in ("", e.name):
+            description = (description + " " if description else "") + f"[codesign name {e.codesign_name}]"
+        if description:
+            p.set("description", description)
         if e.value_type != "Real":
             text = str(int(e.value)) if e.value_type == "Integer" else ("true" if e.value else "false")
             etree.SubElement(p, f"{{{NS['ssv']}}}{e.value_type}", value=text)
             continue
-        real = etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=_num(e.value))
+        real = etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=_xs_double(e.value))
         if e.unit and e.base_unit is not None:
             real.set("unit", e.unit)
         elif e.unit:
@@ -674,10 +986,11 @@ def ssd_tree(export, fmu_name, ssv_name):
         for v in outputs:
             c = etree.SubElement(connectors, f"{{{ssd}}}Connector", name=v.name, kind="output")
             real = etree.SubElement(c, f"{{{NS['ssc']}}}Real")
-            base = _unit_base(v.unit, info.units)
+            base, factor, offset = _unit_decl(v.unit, info.units)
             if v.unit and base is not None:
                 real.set("unit", v.unit)
-                connector_entries.append(Entry(v.name, "output", 0.0, v.unit, 0.0, v.unit, "", base_unit=base))
+                connector_entries.append(Entry(v.name, "output", 0.0, v.unit, 0.0, v.unit, "", base_unit=base,
+                                               unit_factor=factor, unit_offset=offset))
     bindings = etree.SubElement(component, f"{{{ssd}}}ParameterBindings")
     etree.SubElement(bindings, f"{{{ssd}}}ParameterBinding", type="application/x-ssp-parameter-set",
                      source=ssv_name)

@@ -466,3 +466,330 @@ def test_export_errors_name_the_run_dir(tmp_path, made_up_run):
     (made_up_run / "result.json").write_text(json.dumps(result))
     proc = run_cli("export", made_up_run, "--format", "ssv")
     assert proc.returncode == 1 and "no best design to export (status stopped" in proc.stderr
+
+
+# -- vendor FMUs: the FMU's names and units, FMI 3.0 array elements ----------------------------------
+
+VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
+
+
+def _test_fmu(kind):
+    """A test FMU of tests/fmus/build.py (cached by the script)."""
+    sys.path.insert(0, str(REPO / "tests" / "fmus"))
+    from build import build
+
+    return build(kind)
+
+
+@pytest.fixture(scope="module")
+def osc_fmu():
+    return _test_fmu("oscillator")
+
+
+@pytest.fixture(scope="module")
+def vendor_run(osc_fmu, tmp_path_factory):
+    """scenarios/vendor_oscillator.toml run once on a copy of the oscillator
+    (the design variable damping is the FMU's c): (run dir, result.json)."""
+    import shutil
+
+    fmu = tmp_path_factory.mktemp("osc") / "Oscillator.fmu"
+    shutil.copyfile(osc_fmu, fmu)
+    out = tmp_path_factory.mktemp("export") / "vendor"
+    proc = run_cli("run", VENDOR, "--fmu", fmu, "--out", out, "--workers", 2, "-q")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["best"].get("objective") is not None and result["best"].get("objective_episode")
+    return out, result
+
+
+def made_up_vendor_run(tmp_path, text, fmu, best):
+    """A run directory of a vendor scenario with a made-up result (no episode is run)."""
+    from codesign.store import Store
+    from codesign.study import file_sha256
+
+    source = tmp_path / "vendor_made_up.toml"
+    source.write_text(text)
+    run = tmp_path / "vendor_made_up"
+    store = Store(run, create=True)
+    store.set_meta(scenario_text=text, scenario_source=str(source), fmu=str(fmu))
+    store.close()
+    result = {"status": "done", "reason": "made up", "name": "vendor_made_up", "scenario": str(source),
+              "fmu": str(fmu), "fmu_sha256": file_sha256(fmu), "finished": "2026-01-01T00:00:00+0000",
+              "codesign_version": "0.1.0", "best": best}
+    (run / "result.json").write_text(json.dumps(result))
+    return run
+
+
+def _episode_by_fmu_names(scenario, fmu, plant, controller=None, episode=None):
+    """J of a fixed-parameter episode with the plant set by the FMU's names
+    to values in the FMU's units (what an importer of the export sets): each
+    value is what the FMU receives."""
+    from codesign.episode import run_episode_on
+    from codesign.plant import describe_fmu
+
+    desc = describe_fmu(fmu)
+    config = scenario.episode_config()
+    config.adapter, config.trace_every = None, 0
+    if episode:
+        config.duration, config.window = episode["duration"], tuple(episode["window"])
+    config.plant = {name: desc.resolve(name).unit.from_fmu(value) for name, value in plant.items()}
+    config.controller.update(controller or {})
+    outcome = run_episode_on(str(fmu), config)
+    assert outcome.ok, outcome.reason
+    return outcome.J
+
+
+def _episode_as_scenario(scenario, fmu, plant):
+    """J of the scenario's own fixed-parameter episode with ``plant`` (its names, internal values) over its plant."""
+    from codesign.episode import run_episode_on
+
+    config = scenario.episode_config()
+    config.adapter, config.trace_every = None, 0
+    config.plant.update(plant)
+    outcome = run_episode_on(str(fmu), config)
+    assert outcome.ok, outcome.reason
+    return outcome.J
+
+
+def test_vendor_export_names_the_fmu_variables_and_records_the_scenario_names(vendor_run, tmp_path):
+    from fmpy.ssp.ssd import read_ssd, read_ssv
+    from scipy.io import loadmat
+
+    run, result = vendor_run
+    best = result["best"]
+    paths = {}
+    for fmt in ("ssv", "ssp", "json", "csv", "mat", "modelica"):
+        proc = run_cli("export", run, "--format", fmt, "-o", f"{tmp_path}/")
+        assert proc.returncode == 0, proc.stderr
+        paths[fmt] = pathlib.Path(proc.stdout.strip().splitlines()[-1])
+    c = best["plant_si"]["damping"]
+    want = {"c": c, "k": 4.0}                     # damping = "c" (optimised), stiffness = "k" (the scenario's)
+    pset = read_ssv(str(paths["ssv"]))
+    assert {p.name: float(p.value) for p in pset.parameters} == want
+    assert {p.name: p.unit for p in pset.parameters} == {"c": "N.s/m", "k": "N/m"}
+    from lxml import etree
+    ns = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    described = {p.get("name"): p.get("description")
+                 for p in etree.parse(str(paths["ssv"])).getroot().findall("ssv:Parameters/ssv:Parameter", ns)}
+    assert described == {"c": "Viscous damping [codesign name damping]",
+                         "k": "Spring stiffness [codesign name stiffness]"}
+    (component,) = read_ssd(str(paths["ssp"])).system.elements
+    assert {p.name: float(p.value) for p in component.parameterBindings[0].parameterValues[0].parameters} == want
+
+    data = json.loads(paths["json"].read_text())
+    assert data["values"]["plant"] == want and data["model"] == "Oscillator"
+    params = {(p["kind"], p["name"]): p for p in data["parameters"]}
+    assert params["plant", "c"]["codesign_name"] == "damping" and params["plant", "c"]["origin"] == "optimised"
+    assert params["plant", "k"]["codesign_name"] == "stiffness" and params["plant", "k"]["origin"] == "scenario"
+    assert params["controller", "kp_x"]["value"] == best["controller_si"]["kp_x"]
+    assert data["provenance"]["name_map"] == {"position": "x", "force": "F", "damping": "c", "stiffness": "k"}
+    with open(paths["csv"], newline="") as fh:
+        rows = {(r["kind"], r["name"]): r for r in csv.DictReader(fh)}
+    assert float(rows["plant", "c"]["value"]) == c and rows["plant", "c"]["codesign_name"] == "damping"
+    m = loadmat(paths["mat"], simplify_cells=True)
+    assert {k: float(v) for k, v in m["plant"].items()} == want
+    assert m["codesign_names"]["plant"] == {"c": "damping", "k": "stiffness"}
+    assert m["units"]["plant"] == {"c": "N.s/m", "k": "N/m"}
+    text = paths["modelica"].read_text()
+    assert f'Oscillator(k = 4.0 "stiffness", c = {c!r} "damping")' in text
+
+
+def test_vendor_round_trip_ssv_by_fmu_names_reproduces_the_objective(vendor_run, tmp_path):
+    """The oscillator study's .ssv, read by fmpy's SSP reader and applied to
+    the FMU by its own names in its own units, gives the study's objective."""
+    from fmpy.ssp.ssd import read_ssv
+
+    from codesign.export import export_run, read_ssv as read_export
+    from codesign.scenario import load_scenario
+    from codesign.store import Store
+
+    run, result = vendor_run
+    path = export_run(run, "ssv", out=tmp_path / "osc.ssv")
+    pset = read_ssv(str(path))
+    plant = {p.name: float(p.value) for p in pset.parameters}
+    units = {p.name: p.unit for p in pset.parameters}
+    assert "damping" not in plant and set(plant) == {"c", "k"}
+    store = Store(run)
+    scenario = load_scenario(store.meta("scenario_source"), text=store.meta("scenario_text"), fmu=result["fmu"])
+    store.close()
+    assert units == {"c": "N.s/m", "k": "N/m"}
+    J = _episode_by_fmu_names(scenario, result["fmu"], plant, read_export(path)["controller"],
+                              result["best"]["objective_episode"])
+    assert J == pytest.approx(result["best"]["objective"], rel=1e-12)
+
+
+TYPED = """
+name = "typed"
+[plant]
+fmu = "{fmu}"
+[plant.map]
+position = "x"
+force = "F"
+damping = "c"
+x_init = {{ fmu = "x0", unit = "cm" }}          # the FMU declares x0 in mm
+stiff = {{ fmu = "k", unit = "display" }}        # N/m, displayed in N/mm
+T = {{ fmu = "T_ambient", unit = "K" }}          # the FMU declares degC
+[plant.parameters]
+x_init = 5.0
+stiff = 0.006
+T = 300.0
+[control]
+dt = 0.05
+[[control.loop]]
+name = "x"
+measure = "position"
+actuate = "force"
+kp = 2.0
+[objective]
+expression = "integral(position**2 + 1e-6*T_out)"
+sense = "min"
+[episode]
+duration = 4.0
+[design]
+damping = [0.2, 3.0]
+[outer]
+strategy = "gp_bo"
+batch_size = 2
+iterations = 1
+"""
+
+
+def test_typed_units_are_exported_in_the_fmu_units_and_reproduce_the_plant(osc_fmu, tmp_path):
+    from fmpy.ssp.ssd import read_ssv
+    from lxml import etree
+
+    from codesign.export import collect, export_run
+    from codesign.scenario import load_scenario
+
+    text = TYPED.format(fmu=osc_fmu)
+    run = made_up_vendor_run(tmp_path, text, osc_fmu, {"plant_si": {"damping": 2.5}, "controller_si": {},
+                                                       "objective": 1.0})
+    export = collect(run)
+    plant = {e.name: e for e in export.of("plant")}
+    assert list(plant) == ["k", "c", "x0", "T_ambient"]          # the FMU's order
+    expect = {"x0": (50.0, "mm", 5.0, "cm", "x_init"), "k": (6.0, "N/m", 0.006, "N/mm", "stiff"),
+              "T_ambient": (26.85, "degC", 300.0, "K", "T"), "c": (2.5, "N.s/m", 2.5, "N.s/m", "damping")}
+    for name, (value, unit, typed, typed_unit, codesign_name) in expect.items():
+        e = plant[name]
+        assert e.value == pytest.approx(value, rel=1e-12), name
+        assert (e.unit, e.typed_unit, e.codesign_name) == (unit, typed_unit, codesign_name)
+        assert e.typed_value == pytest.approx(typed, rel=1e-12), name
+    assert plant["c"].origin == "optimised" and plant["x0"].origin == "scenario"
+
+    path = export_run(run, "ssv", out=tmp_path / "typed.ssv")
+    pset = read_ssv(str(path))
+    values = {p.name: float(p.value) for p in pset.parameters}
+    units = {p.name: p.unit for p in pset.parameters}
+    assert units == {"k": "N/m", "c": "N.s/m", "x0": "mm", "T_ambient": "degC"}
+    ns = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    root = etree.parse(str(path)).getroot()
+    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", ns).attrib) for u in root.findall("ssv:Units/ssc:Unit", ns)}
+    assert declared["mm"] == {"m": "1", "factor": "0.001"} and declared["degC"] == {"K": "1", "offset": "273.15"}
+    # set by the FMU's names in the FMU's units, the FMU gets what the scenario's typed values gave it
+    scenario = load_scenario(tmp_path / "vendor_made_up.toml")
+    direct = _episode_as_scenario(scenario, osc_fmu, {"damping": 2.5})
+    assert _episode_by_fmu_names(scenario, osc_fmu, values) == pytest.approx(direct, rel=1e-12) and direct > 0
+    wrong = dict(values, T_ambient=300.0)                          # K taken as degC: another plant
+    assert _episode_by_fmu_names(scenario, osc_fmu, wrong) != pytest.approx(direct, rel=1e-6)
+
+
+def test_scaling_a_vendor_fmu_says_the_laws_are_the_bats(osc_fmu, tmp_path):
+    from codesign.export import collect
+    from codesign.similarity import SimilarityError
+
+    run = made_up_vendor_run(tmp_path, TYPED.format(fmu=osc_fmu), osc_fmu,
+                             {"plant_si": {"damping": 2.5}, "controller_si": {}, "objective": 1.0})
+    proc = run_cli("export", run, "--format", "json", "--scale", 2, "-o", tmp_path / "x2.json")
+    assert proc.returncode == 1 and not (tmp_path / "x2.json").exists()
+    assert "cannot scale to L = 2: no similarity law for plant parameters m, k, c, x0" in proc.stderr, proc.stderr
+    assert ("defined for the bundled BAT's parameters only; Oscillator.fmu (model Oscillator) is not the BAT: "
+            "export without --scale") in proc.stderr
+    with pytest.raises(SimilarityError, match="controller parameters x_sp, kp_x"):
+        collect(run, scale=2)
+    assert collect(run).values("plant")["c"] == 2.5                # without --scale it exports
+
+
+ARRAYS = """
+name = "arrays"
+[plant]
+fmu = "{fmu}"
+[plant.map]
+spring = "A[2,1]"
+input_gain = "B"
+position = {{ fmu = "y", unit = "mm" }}
+[plant.parameters]
+input_gain = [0.0, 2.0]
+[control]
+dt = 0.05
+[[control.loop]]
+name = "p"
+measure = "position"
+actuate = "u"
+sp = 100.0                 # mm
+kp = 4.0
+ki = 2.0
+kd = 2.0
+[objective]
+expression = "integral((position - p_ref)**2)"
+sense = "min"
+window_start = 2.0
+[episode]
+duration = 10.0
+[design]
+spring = [-8.0, -1.0]
+[outer]
+strategy = "gp_bo"
+batch_size = 2
+iterations = 1
+"""
+
+
+def test_fmi3_array_elements_are_kept_assembled_or_refused_by_format(tmp_path):
+    from scipy.io import loadmat
+
+    from codesign.export import ExportError, check_format, collect, export_run
+    from codesign.scenario import load_scenario
+
+    ss3 = _test_fmu("statespace3")
+    run = made_up_vendor_run(tmp_path, ARRAYS.format(fmu=ss3), ss3, {"plant_si": {"spring": -6.0},
+                                                                     "controller_si": {}, "objective": 1.0})
+    # SSP 1.0 binds scalar variables by name: an element of an FMI 3.0 array is refused, nothing is written
+    for fmt in ("ssv", "ssp"):
+        out = tmp_path / f"a.{fmt}"
+        proc = run_cli("export", run, "--format", fmt, "-o", out)
+        assert proc.returncode == 1 and not out.exists(), proc.stderr
+        assert (f"codesign export: {out}: plant parameter A[2,1] (spring in the scenario): an element of the FMI "
+                "3.0 array A (2x2); an SSP 1.0 parameter set binds scalar FMU variables by name") in proc.stderr
+        assert "export it with --format json, csv, mat or modelica" in proc.stderr
+
+    want = {"A[2,1]": -6.0, "B[1]": 0.0, "B[2]": 2.0}
+    data = json.loads(export_run(run, "json", out=tmp_path / "a.json").read_text())
+    assert data["values"]["plant"] == want
+    params = {(p["kind"], p["name"]): p for p in data["parameters"]}
+    assert (params["plant", "A[2,1]"]["array"], params["plant", "A[2,1]"]["index"]) == ("A", [2, 1])
+    assert params["plant", "A[2,1]"]["codesign_name"] == "spring" and params["plant", "B[2]"]["codesign_name"] == \
+        "input_gain"
+    p_sp = params["controller", "p_sp"]                               # typed in mm, exported SI
+    assert (p_sp["value"], p_sp["unit"], p_sp["typed_value"], p_sp["typed_unit"]) == \
+        (pytest.approx(0.1), "m", pytest.approx(100.0), "mm")
+    with open(export_run(run, "csv", out=tmp_path / "a.csv"), newline="") as fh:
+        rows = {r["name"]: r for r in csv.DictReader(fh) if r["kind"] == "plant"}
+    assert {n: float(r["value"]) for n, r in rows.items()} == want and rows["A[2,1]"]["codesign_name"] == "spring"
+    # MAT and Modelica set whole arrays: the elements the run did not set at the FMU's start values
+    m = loadmat(export_run(run, "mat", out=tmp_path / "a.mat"), simplify_cells=True)
+    np.testing.assert_array_equal(m["plant"]["A"], [[0.0, 1.0], [-6.0, -0.4]])
+    np.testing.assert_array_equal(m["plant"]["B"], [0.0, 2.0])
+    assert m["codesign_names"]["plant"] == {"A": "A[2,1]: spring", "B": "input_gain"}
+    text = export_run(run, "modelica", out=tmp_path / "a.mo").read_text()
+    assert 'StateSpace3(A = {{0.0, 1.0}, {-6.0, -0.4}} "A[2,1]: spring", B = {0.0, 2.0} "input_gain")' in text
+    export = collect(run)
+    export.arrays["A"]["start"] = None                                # an array without start values
+    with pytest.raises(ExportError, match=r"x.mo: plant parameter A\[2,1\] \(spring in the scenario\): a modelica "
+                                          r"file sets the whole FMI 3.0 array A, and the FMU declares no start "
+                                          r"values for its other elements"):
+        check_format(export, "modelica", tmp_path / "x.mo")
+    # applied by the FMU's element names, the values give the plant of the run
+    scenario = load_scenario(tmp_path / "vendor_made_up.toml")
+    direct = _episode_as_scenario(scenario, ss3, {"spring": -6.0})
+    assert _episode_by_fmu_names(scenario, ss3, data["values"]["plant"]) == direct > 0
