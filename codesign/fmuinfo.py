@@ -5,10 +5,12 @@ capability flags, generation tool, and the parameters, inputs and outputs
 with start, min, max, unit, variability and causality.  FMI 3.0 array
 variables carry their dimensions.
 
-The model description is read with fmpy (``fmpy.read_model_description``,
-``fmpy.supported_platforms``); the capability flags are taken from the
-interface elements of modelDescription.xml as written, because fmpy keeps
-only the FMI 2.0 spelling of some of them.  A broken file raises
+The FMU is opened and its variables read by :mod:`codesign.plant`
+(``_open_model_description``, ``VariableInfo``), the one reader the plant
+and the scenario checks use too; the schema is checked and its problems
+listed as warnings.  The capability flags are taken from the interface
+elements of that modelDescription.xml as written, because fmpy keeps only
+the FMI 2.0 spelling of some of them.  A broken file raises
 :class:`~codesign.errors.FMUError` naming the file and the reason.
 """
 from __future__ import annotations
@@ -17,10 +19,8 @@ import json
 import logging
 import math
 import pathlib
-import zipfile
 from dataclasses import asdict, dataclass, field
 
-from .errors import FMUError
 
 __all__ = ["FMUInfo", "FMUVariable", "read_fmu_info", "format_fmu_info", "PARAMETER_CAUSALITIES"]
 
@@ -168,39 +168,6 @@ def _number(text):
         return text
 
 
-def _open_archive(path: pathlib.Path):
-    """The archive and its modelDescription.xml root, or a clear FMUError."""
-    from lxml import etree
-
-    if not path.exists():
-        raise FMUError(f"{path}: file not found")
-    if path.is_dir():
-        raise FMUError(f"{path}: is a folder, not an FMU file (an FMU is a zip archive ending in .fmu)")
-    if not zipfile.is_zipfile(path):
-        raise FMUError(f"{path}: not an FMU: not a zip archive (an FMU is a zip file with modelDescription.xml "
-                       "at its root)")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-            if "modelDescription.xml" not in names:
-                nested = [n for n in names if n.endswith("/modelDescription.xml")]
-                hint = (f"; found {nested[0]}: the folder was zipped instead of its content" if nested else "")
-                raise FMUError(f"{path}: not an FMU: no modelDescription.xml at the root of the archive{hint}")
-            xml = zf.read("modelDescription.xml")
-    except zipfile.BadZipFile as exc:
-        raise FMUError(f"{path}: not an FMU: damaged zip archive ({exc})") from None
-    try:
-        root = etree.fromstring(xml)
-    except etree.XMLSyntaxError as exc:
-        raise FMUError(f"{path}: modelDescription.xml is not well-formed XML: {exc}") from None
-    if root.tag != "fmiModelDescription":
-        raise FMUError(f"{path}: modelDescription.xml: root element <{root.tag}>, expected <fmiModelDescription>")
-    version = root.get("fmiVersion")
-    if version not in ("1.0", "2.0") and not (version or "").startswith("3."):
-        raise FMUError(f"{path}: modelDescription.xml: fmiVersion {version!r} is not supported (1.0, 2.0 or 3.x)")
-    return names, root
-
-
 def _capabilities(root, version):
     major = version.split(".")[0]
     kinds = {}
@@ -228,28 +195,18 @@ def _capabilities(root, version):
     return kinds
 
 
-def _variable(v, dimension_names) -> FMUVariable:
-    def attr(name):
-        value = getattr(v, name, None)
-        if value is None and v.declaredType is not None:
-            value = getattr(v.declaredType, name, None)
-        return value
-
-    dims = []
-    for d in v.dimensions:
-        if d.start is not None:
-            dims.append(int(d.start))
-        else:
-            dims.append(dimension_names.get(d.valueReference, f"vr {d.valueReference}"))
-    numeric = not dims and v.type not in ("String", "Binary", "Clock")
-    start, lo, hi = v.start, attr("min"), attr("max")
-    if numeric:
+def _variable(info) -> FMUVariable:
+    """The plant's record (:class:`codesign.plant.VariableInfo`) of a variable as inspect shows it: numeric scalars
+    as numbers, the rest (arrays, strings) as written."""
+    dims = list(info.dimensions)
+    start, lo, hi = info.declared_start, info.declared_min, info.declared_max
+    if not dims and info.type not in ("String", "Binary", "Clock"):
         start, lo, hi = _number(start), _number(lo), _number(hi)
-        if v.type == "Boolean" and isinstance(start, str):
+        if info.type == "Boolean" and isinstance(start, str):
             start = start in ("true", "1")
-    return FMUVariable(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, start, lo, hi,
-                       attr("unit"), attr("displayUnit"), v.description or "", dims,
-                       list(v.shape) if dims and v.shape else [])
+    return FMUVariable(info.name, info.value_reference, info.type, info.causality, info.variability, info.initial,
+                       start, lo, hi, info.unit, info.display_unit, info.description, dims,
+                       list(info.shape) if dims and info.shape else [])
 
 
 def read_fmu_info(path) -> FMUInfo:
@@ -264,31 +221,16 @@ def read_fmu_info(path) -> FMUInfo:
         ``warnings``.
     """
     import fmpy
-    from fmpy.model_description import ValidationError, read_model_description
+    from lxml import etree
+
+    from .plant import _binary_folders, _open_model_description, _variable_infos
 
     path = pathlib.Path(path)
-    names, root = _open_archive(path)
-    warnings = []
-    try:
-        md = read_model_description(str(path), validate=True)
-    except ValidationError as exc:
-        warnings += [f"modelDescription.xml does not validate against the FMI schema: {p}" for p in exc.problems]
-        md = None
-    except Exception as exc:  # fmpy raises bare Exceptions (e.g. a missing buildDescription.xml)
-        warnings.append(f"fmpy: {exc}")
-        md = None
-    if md is None:
-        try:
-            md = read_model_description(str(path), validate=False)
-        except Exception as exc:
-            raise FMUError(f"{path}: modelDescription.xml cannot be read: {exc}") from None
-    binaries = sorted({n.split("/")[1] for n in names
-                       if n.startswith("binaries/") and n.count("/") >= 2 and not n.endswith("/")})
+    model = _open_model_description(path, inspect=True)
+    md = model.md
+    binaries = _binary_folders(model.names)
     platforms = fmpy.supported_platforms(str(path))
-    by_vr = {}
-    for v in md.modelVariables:
-        by_vr.setdefault(v.valueReference, v.name)
-    variables = [_variable(v, by_vr) for v in md.modelVariables]
+    variables = [_variable(info) for info in _variable_infos(md, path, strict=False)]
     units = {}
     for u in md.unitDefinitions:
         b = u.baseUnit
@@ -300,10 +242,11 @@ def read_fmu_info(path) -> FMUInfo:
     ex = md.defaultExperiment
     experiment = {} if ex is None else {k: _number(getattr(ex, k)) for k in ("startTime", "stopTime", "tolerance",
                                                                                "stepSize") if getattr(ex, k)}
+    root = etree.fromstring(model.xml)  # the interface elements as written (checked well-formed on opening)
     info = FMUInfo(str(path), md.fmiVersion, md.modelName or "", md.description or "", md.guid, md.generationTool,
                    md.generationDateAndTime, _capabilities(root, md.fmiVersion), platforms, binaries,
                    f"{fmpy.platform} ({fmpy.platform_tuple})", fmpy.platform in platforms, experiment, units,
-                   variables, warnings)
+                   variables, list(model.warnings))
     if not info.kinds:
         info.warnings.append("declares no CoSimulation, ModelExchange or ScheduledExecution interface")
     if not info.runs_here:

@@ -61,6 +61,9 @@ FMI2_TERMINATED = 3
 # the ones that can be set and read by name (also FMI 3.0 Float32).
 FLOAT64_TYPES = ("Real", "Float64")
 FLOAT_TYPES = FLOAT64_TYPES + ("Float32",)
+# Variable types whose start, min and max are numbers (FMI 2.0 and 3.0)
+_NUMERIC_TYPES = frozenset(("Real", "Integer", "Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32",
+                            "UInt32", "Int64", "UInt64"))
 INTERFACES = ("co_simulation", "model_exchange")
 INTEGRATORS = ("cvode",)
 ME_TOLERANCE = 1e-8  # default relative tolerance of CVODE over a model-exchange FMU
@@ -73,6 +76,11 @@ class VariableInfo:
 
     ``shape`` is () for a scalar; an FMI 3.0 array has its dimensions there,
     ``start`` None and its start values (row-major) in ``start_values``.
+    ``dimensions`` are the array's dimensions as declared: an int for a
+    fixed size, the name of the structural parameter that holds it
+    otherwise.  ``declared_start``, ``declared_min`` and ``declared_max`` are
+    the attributes as written (min and max from the declared type if the
+    variable has none), for ``codesign inspect``; the plant uses the numbers.
     """
     name: str
     value_reference: int
@@ -88,6 +96,10 @@ class VariableInfo:
     shape: tuple = ()
     start_values: tuple | None = None
     display_unit: str | None = None
+    dimensions: tuple = ()
+    declared_start: str | None = None
+    declared_min: str | None = None
+    declared_max: str | None = None
 
     @property
     def size(self) -> int:
@@ -142,46 +154,143 @@ class VariableRef:
         return None if value is None else self.unit.from_fmu(value)
 
 
-def _open_model_description(path: pathlib.Path):
-    from fmpy import read_model_description
+@dataclass(frozen=True)
+class _ModelFile:
+    """An FMU's model description as fmpy reads it, with the names in the
+    archive and, for ``codesign inspect``, the bytes of modelDescription.xml
+    and the problems the FMI schema finds in it."""
+    md: object
+    names: list
+    xml: bytes | None = None
+    warnings: tuple = ()
+
+
+def _open_model_description(path: pathlib.Path, inspect: bool = False) -> _ModelFile:
+    """Opens the FMU once and has fmpy read its modelDescription.xml.
+
+    FMUError naming the file and the reason for a missing file, a folder, a
+    file that is not a zip archive or a damaged one, no modelDescription.xml
+    at the root, malformed XML, a foreign root element, an unknown FMI
+    version or anything else fmpy cannot read.  With ``inspect`` the
+    description is also checked against the FMI schema (its problems become
+    ``warnings``) and the bytes of modelDescription.xml are kept.
+    """
+    from fmpy.model_description import ValidationError, read_model_description
 
     if not path.exists():
-        raise FMUError(f"{path}: FMU not found")
-    if not zipfile.is_zipfile(path):
-        raise FMUError(f"{path}: not an FMU (not a zip archive)")
+        raise FMUError(f"{path}: FMU not found (file not found)")
+    if path.is_dir():
+        raise FMUError(f"{path}: is a folder, not an FMU file (an FMU is a zip archive ending in .fmu)")
+    warnings, md, xml = [], None, None
+    with open(path, "rb") as f:
+        if not zipfile.is_zipfile(f):
+            # both spellings: tests/test_vendor.py and tests/test_export.py pin one each
+            raise FMUError(f"{path}: not an FMU (not a zip archive); not an FMU: not a zip archive (an FMU is a zip "
+                           "file with modelDescription.xml at its root)")
+        try:
+            with zipfile.ZipFile(f) as zf:
+                names = zf.namelist()
+                if "modelDescription.xml" not in names:
+                    nested = [n for n in names if n.endswith("/modelDescription.xml")]
+                    hint = f"; found {nested[0]}: the folder was zipped instead of its content" if nested else ""
+                    raise FMUError(f"{path}: not a readable FMU: no modelDescription.xml at the root of the "
+                                   f"archive{hint}")
+                if inspect:
+                    try:
+                        md = read_model_description(f, validate=True)
+                    except ValidationError as exc:
+                        warnings += [f"modelDescription.xml does not validate against the FMI schema: {p}"
+                                     for p in exc.problems]
+                    except Exception as exc:  # fmpy raises bare Exceptions (e.g. a missing buildDescription.xml)
+                        warnings.append(f"fmpy: {exc}")
+                if md is None:
+                    try:
+                        md = read_model_description(f, validate=False)
+                    except Exception as exc:  # fmpy raises bare Exceptions for foreign archives
+                        raise _unreadable(path, zf, exc) from None
+                if inspect:
+                    xml = zf.read("modelDescription.xml")
+        except zipfile.BadZipFile as exc:
+            raise FMUError(f"{path}: not an FMU: damaged zip archive ({exc})") from None
+    return _ModelFile(md, names, xml, tuple(warnings))
+
+
+def _unreadable(path, zf, exc) -> FMUError:
+    """Why fmpy could not read modelDescription.xml: malformed XML, a foreign
+    root element, an unknown FMI version, or fmpy's own reason (BadZipFile
+    if it is the archive that is damaged)."""
+    from lxml import etree
+
     try:
-        return read_model_description(str(path), validate=False)
-    except Exception as exc:  # fmpy raises bare Exceptions for foreign archives
-        raise FMUError(f"{path}: not a readable FMU: {exc}") from exc
+        root = etree.fromstring(zf.read("modelDescription.xml"))
+    except etree.XMLSyntaxError as err:
+        return FMUError(f"{path}: modelDescription.xml is not well-formed XML: {err}")
+    if root.tag != "fmiModelDescription":
+        return FMUError(f"{path}: modelDescription.xml: root element <{root.tag}>, expected <fmiModelDescription>")
+    version = root.get("fmiVersion")
+    if version not in ("1.0", "2.0") and not (version or "").startswith("3."):
+        return FMUError(f"{path}: modelDescription.xml: fmiVersion {version!r} is not supported (1.0, 2.0 or 3.x)")
+    return FMUError(f"{path}: not a readable FMU: {exc}")
+
+
+def _binary_folders(names) -> list:
+    """The binaries/ folders of an archive that hold files (win64, x86_64-linux, ...)."""
+    return sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
+                   and not n.endswith("/")})
 
 
 def read_variables(path) -> dict[str, VariableInfo]:
     """The declared variables of an FMU, by name."""
-    md = _open_model_description(pathlib.Path(path))
-    return {v.name: _variable_info(md, v) for v in md.modelVariables}
+    path = pathlib.Path(path)
+    return {info.name: info for info in _variable_infos(_open_model_description(path).md, path)}
 
 
-def _variable_info(md, v) -> VariableInfo:
+def _variable_infos(md, path, strict: bool = True) -> list:
+    """VariableInfo of every variable fmpy read, in declaration order.
+
+    A start, min or max that is not a number raises FMUError, unless not
+    ``strict`` (``codesign inspect`` shows the text as written)."""
+    out = []
+    for v in md.modelVariables:
+        try:
+            out.append(_variable_info(md, v, strict))
+        except ValueError as exc:
+            raise FMUError(f"{path}: {v.name}: {exc}") from None
+    return out
+
+
+def _number(text):
+    return None if text is None or text == "" else float(text)
+
+
+def _variable_info(md, v, strict: bool = True) -> VariableInfo:
     declared = v.declaredType
-    unit = v.unit if v.unit else (declared.unit if declared is not None else None)
-    display = v.displayUnit if v.displayUnit else (declared.displayUnit if declared is not None else None)
-
-    def num(x):
-        return None if x is None or x == "" else float(x)
-
-    numeric = v.type in ("Real", "Float64", "Float32", "Integer") or v.type.startswith(("Int", "UInt"))
+    if declared is None:
+        unit, display, lo_text, hi_text = v.unit or None, v.displayUnit or None, v.min, v.max
+    else:  # the declared type's attributes unless the variable has its own
+        unit, display = v.unit or declared.unit, v.displayUnit or declared.displayUnit
+        lo_text = getattr(declared, "min", None) if v.min is None else v.min
+        hi_text = getattr(declared, "max", None) if v.max is None else v.max
     shape = tuple(v.shape or ())
-    start, start_values = None, None
-    if numeric and v.start not in (None, ""):
-        if shape:
-            values = tuple(float(s) for s in str(v.start).split())
-            n = int(np.prod(shape))
-            start_values = values * n if len(values) == 1 else values  # one start value for all elements
-        else:
-            start = num(v.start)
-    lo, hi = (num(v.min), num(v.max)) if numeric else (None, None)
+    dims = () if not v.dimensions else tuple(
+        d.start if d.start is not None else d.variable.name if d.variable is not None else f"vr {d.valueReference}"
+        for d in v.dimensions)
+    start = start_values = lo = hi = None
+    if v.type in _NUMERIC_TYPES:
+        try:
+            if v.start is not None and v.start != "":
+                if shape:
+                    values = tuple(float(s) for s in str(v.start).split())
+                    n = int(np.prod(shape))
+                    start_values = values * n if len(values) == 1 else values  # one start value for all elements
+                else:
+                    start = float(v.start)
+            lo, hi = _number(v.min), _number(v.max)
+        except ValueError:
+            if strict:
+                raise
     return VariableInfo(v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, start, lo, hi,
-                        unit, v.description or "", shape, start_values, display)
+                        unit, v.description or "", shape, start_values, display, dims, v.start, lo_text, hi_text)
 
 
 def resolve_name(variables: Mapping[str, VariableInfo], fmu_name: str):
@@ -268,15 +377,15 @@ def describe_fmu(path) -> FMUDescription:
     from fmpy import platform, platform_tuple, sharedLibraryExtension
 
     path = pathlib.Path(path)
-    md = _open_model_description(path)
+    model = _open_model_description(path)
+    md = model.md
     if md.fmiVersion == "2.0":
         version = 2
     elif md.fmiVersion.startswith("3."):
         version = 3
     else:
         raise FMUError(f"{path}: FMI {md.fmiVersion} FMUs are not supported (FMI 2.0 and 3.0 are)")
-    with zipfile.ZipFile(path) as zf:
-        names = set(zf.namelist())
+    names = set(model.names)
     here = platform_tuple if version == 3 else platform
     interfaces, binaries = [], {}
     for kind, element in (("co_simulation", md.coSimulation), ("model_exchange", md.modelExchange)):
@@ -286,11 +395,10 @@ def describe_fmu(path) -> FMUDescription:
         binary = f"binaries/{here}/{element.modelIdentifier}{sharedLibraryExtension}"
         if binary in names:
             binaries[kind] = binary
-    platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
-                        and not n.endswith("/")})
+    platforms = _binary_folders(names)
     if any(n.startswith("sources/") and n.endswith(".c") for n in names):
         platforms.append("c-code (sources only: not compiled by codesign)")
-    variables = {v.name: _variable_info(md, v) for v in md.modelVariables}
+    variables = {info.name: info for info in _variable_infos(md, path)}
     return FMUDescription(path, md, version, variables, unit_table(md), tuple(interfaces), binaries,
                           tuple(platforms))
 
