@@ -184,9 +184,8 @@ def _open_model_description(path: pathlib.Path, inspect: bool = False) -> _Model
     warnings, md, xml = [], None, None
     with open(path, "rb") as f:
         if not zipfile.is_zipfile(f):
-            # both spellings: tests/test_vendor.py and tests/test_export.py pin one each
-            raise FMUError(f"{path}: not an FMU (not a zip archive); not an FMU: not a zip archive (an FMU is a zip "
-                           "file with modelDescription.xml at its root)")
+            raise FMUError(f"{path}: not an FMU: not a zip archive (an FMU is a zip file with modelDescription.xml "
+                           "at its root)")
         try:
             with zipfile.ZipFile(f) as zf:
                 names = zf.namelist()

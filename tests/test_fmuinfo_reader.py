@@ -147,7 +147,7 @@ def test_fmi3_array_dimensions_as_declared(tmp_path):
 BROKEN = {
     "missing": ("FMU not found", "file not found"),
     "folder": ("is a folder, not an FMU file",),
-    "not a zip": ("not an FMU (not a zip archive)", "not an FMU: not a zip archive"),
+    "not a zip": ("not an FMU: not a zip archive",),
     "damaged zip": ("not an FMU: damaged zip archive",),
     "no modelDescription.xml": ("not a readable FMU", "no modelDescription.xml at the root of the archive"),
     "zipped folder": ("no modelDescription.xml at the root of the archive", "found plant/modelDescription.xml"),

@@ -299,7 +299,7 @@ def broken_fmu(kind, osc, tmp_path):
 
 
 @pytest.mark.parametrize("kind, changes, field, reason", [
-    ("not a zip", {}, "plant.fmu", "not an FMU (not a zip archive)"),
+    ("not a zip", {}, "plant.fmu", "not an FMU: not a zip archive"),
     ("no binary", {}, "plant.fmu", "no binary for this platform (linux64); the FMU has: win64"),
     ("model exchange only", {"interface": ""}, "plant.fmu",
      "co-simulation required but the FMU has no co-simulation interface; the FMU supports model exchange only: "
