@@ -18,7 +18,7 @@ import pytest
 
 from codesign.fmubuild import build_fmu
 
-from conftest import REPO
+from conftest import ARRAY_SCENARIO, REPO, zip_files
 
 QUICK = REPO / "scenarios" / "quick.toml"
 
@@ -115,15 +115,8 @@ ARRAYS_XML = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _zip(path, files):
-    with zipfile.ZipFile(path, "w") as zf:
-        for name, text in files.items():
-            zf.writestr(name, text)
-    return path
-
-
 def test_inspect_fmi3_arrays_with_their_dimensions(tmp_path):
-    fmu = _zip(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML})
+    fmu = zip_files(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML})
     proc = run_cli("inspect", fmu)
     assert proc.returncode == 0, proc.stderr
     assert "| gains[3] | Float64 | 1 2 3 |" in proc.stdout and "| table[n,2] |" in proc.stdout
@@ -140,9 +133,9 @@ def test_inspect_broken_files_each_with_its_own_message(tmp_path):
     missing = tmp_path / "missing.fmu"
     not_zip = tmp_path / "text.fmu"
     not_zip.write_text("not a zip")
-    no_md = _zip(tmp_path / "empty.fmu", {"binaries/linux64/x.so": ""})
-    nested = _zip(tmp_path / "nested.fmu", {"plant/modelDescription.xml": ARRAYS_XML})
-    malformed = _zip(tmp_path / "malformed.fmu", {"modelDescription.xml": ARRAYS_XML[:400]})
+    no_md = zip_files(tmp_path / "empty.fmu", {"binaries/linux64/x.so": ""})
+    nested = zip_files(tmp_path / "nested.fmu", {"plant/modelDescription.xml": ARRAYS_XML})
+    malformed = zip_files(tmp_path / "malformed.fmu", {"modelDescription.xml": ARRAYS_XML[:400]})
     cases = [(missing, "file not found"), (not_zip, "not an FMU: not a zip archive"),
              (no_md, "no modelDescription.xml at the root of the archive"),
              (nested, "found plant/modelDescription.xml"),
@@ -710,39 +703,9 @@ def test_scaling_a_vendor_fmu_says_the_laws_are_the_bats(osc_fmu, tmp_path):
     assert collect(run).values("plant")["c"] == 2.5                # without --scale it exports
 
 
-ARRAYS = """
-name = "arrays"
-[plant]
-fmu = "{fmu}"
-[plant.map]
-spring = "A[2,1]"
-input_gain = "B"
-position = {{ fmu = "y", unit = "mm" }}
-[plant.parameters]
-input_gain = [0.0, 2.0]
-[control]
-dt = 0.05
-[[control.loop]]
-name = "p"
-measure = "position"
-actuate = "u"
-sp = 100.0                 # mm
-kp = 4.0
-ki = 2.0
-kd = 2.0
-[objective]
-expression = "integral((position - p_ref)**2)"
-sense = "min"
-window_start = 2.0
-[episode]
-duration = 10.0
-[design]
-spring = [-8.0, -1.0]
-[outer]
-strategy = "gp_bo"
-batch_size = 2
-iterations = 1
-"""
+def arrays_scenario(fmu):
+    return ARRAY_SCENARIO.format(head='name = "arrays"', fmu=fmu, input_gain="[0.0, 2.0]", window_start=2.0,
+                                 duration=10.0)
 
 
 def test_fmi3_array_elements_are_kept_assembled_or_refused_by_format(tmp_path):
@@ -752,7 +715,7 @@ def test_fmi3_array_elements_are_kept_assembled_or_refused_by_format(tmp_path):
     from codesign.scenario import load_scenario
 
     ss3 = _test_fmu("statespace3")
-    run = made_up_vendor_run(tmp_path, ARRAYS.format(fmu=ss3), ss3, {"plant_si": {"spring": -6.0},
+    run = made_up_vendor_run(tmp_path, arrays_scenario(ss3), ss3, {"plant_si": {"spring": -6.0},
                                                                      "controller_si": {}, "objective": 1.0})
     # SSP 1.0 binds scalar variables by name: an element of an FMI 3.0 array is refused, nothing is written
     for fmt in ("ssv", "ssp"):

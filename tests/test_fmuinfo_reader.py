@@ -4,7 +4,6 @@ the plant's VariableInfo, and a broken file is the same error both ways."""
 import json
 import re
 import sys
-import zipfile
 
 import pytest
 
@@ -12,7 +11,7 @@ from codesign.errors import FMUError
 from codesign.fmuinfo import PARAMETER_CAUSALITIES, format_fmu_info, read_fmu_info
 from codesign.plant import FMUPlant, describe_fmu, read_variables
 
-from conftest import REPO
+from conftest import REPO, zip_files
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -47,20 +46,13 @@ ARRAYS_XML = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _zip(path, files):
-    with zipfile.ZipFile(path, "w") as zf:
-        for name, text in files.items():
-            zf.writestr(name, text)
-    return path
-
-
 @pytest.fixture(params=["bat", "statespace3", "fmi3 structural arrays"])
 def fmu(request, tmp_path):
     if request.param == "bat":
         return request.getfixturevalue("bat_fmu")
     if request.param == "statespace3":
         return build("statespace3")
-    return _zip(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML})
+    return zip_files(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML})
 
 
 def _numbers(text, size):
@@ -135,7 +127,7 @@ def test_inspect_lists_exactly_the_plants_variables(fmu):
 
 
 def test_fmi3_array_dimensions_as_declared(tmp_path):
-    variables = read_variables(_zip(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML}))
+    variables = read_variables(zip_files(tmp_path / "arrays.fmu", {"modelDescription.xml": ARRAYS_XML}))
     table, gains = variables["table"], variables["gains"]
     assert table.dimensions == ("n", 2) and table.shape == (4, 2) and table.start_values == (0.5,) * 8
     assert gains.dimensions == (3,) and gains.start_values == (1.0, 2.0, 3.0)
@@ -170,7 +162,7 @@ def broken_file(kind, tmp_path):
         path.write_text("not a zip")
         return path
     if kind == "damaged zip":  # stored, not deflated: flip bytes of modelDescription.xml, its CRC fails
-        data = bytearray(_zip(path, {"modelDescription.xml": ARRAYS_XML}).read_bytes())
+        data = bytearray(zip_files(path, {"modelDescription.xml": ARRAYS_XML}).read_bytes())
         i = data.index(b"one per axis")
         data[i:i + 3] = b"ONE"
         path.write_bytes(bytes(data))
@@ -184,7 +176,7 @@ def broken_file(kind, tmp_path):
                                                                                 'fmiVersion="4.0"')},
              "unreadable by fmpy": {"modelDescription.xml": ARRAYS_XML.replace(
                  'name="k" valueReference="6"', 'name="k" valueReference="6" declaredType="Nope"')}}[kind]
-    return _zip(path, files)
+    return zip_files(path, files)
 
 
 @pytest.mark.parametrize("kind", list(BROKEN))

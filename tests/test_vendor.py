@@ -18,7 +18,7 @@ from codesign.expression import ExpressionError, compile_expression, parse_objec
 from codesign.generic import ControlSpec, GenericController, LoopSpec
 from codesign.scenario import ScenarioError, load_scenario
 
-from conftest import REPO
+from conftest import ARRAY_SCENARIO, REPO
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -429,40 +429,7 @@ def test_fmu_replacement_with_another_interface_is_refused_before_anything_runs(
 def test_a_scenario_maps_fmi3_array_elements_and_whole_arrays(ss3, tmp_path):
     from codesign.episode import run_episode_on
 
-    text = f"""
-[plant]
-fmu = "{ss3}"
-interface = "model_exchange"
-integrator = "cvode"
-[plant.map]
-spring = "A[2,1]"          # -k/m of the state-space form
-input_gain = "B"
-position = {{ fmu = "y", unit = "mm" }}
-[plant.parameters]
-input_gain = [0.0, 1.0]
-[control]
-dt = 0.05
-[[control.loop]]
-name = "p"
-measure = "position"
-actuate = "u"
-sp = 100.0                 # mm
-kp = 4.0
-ki = 2.0
-kd = 2.0
-[objective]
-expression = "integral((position - p_ref)**2)"
-sense = "min"
-window_start = 5.0
-[episode]
-duration = 20.0
-[design]
-spring = [-8.0, -1.0]
-[outer]
-strategy = "gp_bo"
-batch_size = 2
-iterations = 1
-"""
+    text = ARRAY_SCENARIO.format(head="", fmu=ss3, input_gain="[0.0, 1.0]", window_start=5.0, duration=20.0)
     sc = load_scenario(write(tmp_path, text))
     assert sc.plant == {"input_gain": [0.0, 1.0], "spring": -4.0}  # the design's nominal: A[2,1]'s start
     assert sc.controller["p_sp"] == pytest.approx(0.1)              # typed in mm, m inside
