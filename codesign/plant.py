@@ -79,8 +79,9 @@ class VariableInfo:
     ``dimensions`` are the array's dimensions as declared: an int for a
     fixed size, the name of the structural parameter that holds it
     otherwise.  ``declared_start``, ``declared_min`` and ``declared_max`` are
-    the attributes as written (min and max from the declared type if the
-    variable has none), for ``codesign inspect``; the plant uses the numbers.
+    the attributes as written, for ``codesign inspect``; ``min`` and ``max``
+    are their numbers.  Min, max, unit and display unit come from the
+    declared type (TypeDefinitions) where the variable gives none.
     """
     name: str
     value_reference: int
@@ -284,7 +285,7 @@ def _variable_info(md, v, strict: bool = True) -> VariableInfo:
                     start_values = values * n if len(values) == 1 else values  # one start value for all elements
                 else:
                     start = float(v.start)
-            lo, hi = _number(v.min), _number(v.max)
+            lo, hi = _number(lo_text), _number(hi_text)  # a declared type's bounds hold for its variables
         except ValueError:
             if strict:
                 raise

@@ -136,6 +136,32 @@ def test_fmi3_array_dimensions_as_declared(tmp_path):
     assert variables["k"].start == -2.0 and variables["u"].dimensions == () and variables["u"].start == 0.25
 
 
+TYPED_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Typed" guid="{0}">
+  <CoSimulation modelIdentifier="Typed"/>
+  <TypeDefinitions>
+    <SimpleType name="Mass"><Real quantity="Mass" unit="kg" min="0" max="1000"/></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="m" valueReference="0" causality="parameter" variability="fixed">
+      <Real declaredType="Mass" start="1"/></ScalarVariable>
+    <ScalarVariable name="m_small" valueReference="1" causality="parameter" variability="fixed">
+      <Real declaredType="Mass" start="1" max="2"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>
+"""
+
+
+def test_a_declared_types_range_and_unit_hold_for_its_variables(tmp_path):
+    """FMI 2.0 section 2.2.3: a variable's min, max and unit default to its
+    declared type's; its own attributes override them."""
+    variables = read_variables(zip_files(tmp_path / "typed.fmu", {"modelDescription.xml": TYPED_XML}))
+    m, small = variables["m"], variables["m_small"]
+    assert (m.min, m.max, m.unit) == (0.0, 1000.0, "kg")
+    assert (small.min, small.max, small.unit) == (0.0, 2.0, "kg")
+
+
 BROKEN = {
     "missing": ("FMU not found", "file not found"),
     "folder": ("is a folder, not an FMU file",),
