@@ -191,20 +191,41 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     controller = FlightController(config.mode, config.controller, config.dt)
     perturbation = FlowPerturbation(config.perturbation)
     objective = config.make_objective()
-    dt = config.dt
-    n_steps = int(round(config.duration / dt))
     ic = [index[n] for n in FlightController.MEASURED]
     io = [index[n] for n in objective.MEASURED]
-    i_pf = index["power_factor"]
-    inner = _Adaptation(config, objective.sense, controller, index) if config.adapter else None
+
+    def control(y, t):
+        return controller(*[y[i] for i in ic]) + perturbation(t)
+
+    def index_of(y, u, t_end):
+        return objective(*[y[i] for i in io])
+
+    return _closed_loop(plant, config, controller, objective, control, index_of, BAT_INPUTS, index,
+                        i_pf=index["power_factor"])
+
+
+def _closed_loop(plant, config, controller, objective, control, index_of, input_names, output_index, i_pf=None,
+                 expression_errors=False) -> EpisodeResult:
+    """The loop both episodes share: u = control(y, t), one plant step, the
+    index j_inst = index_of(y, u, t_end) of the step's end; the adapter
+    (_Adaptation) moves the controller until t_c, then the index is taken
+    over the evaluation window (config.window without an adapter, eq 51
+    with one), and the mean of output i_pf beside it.  A SimulationError,
+    and with expression_errors an ArithmeticError or ValueError of an
+    expression, ends the episode as "failed" with its reason."""
+    dt = config.dt
+    n_steps = int(round(config.duration / dt))
+    inner = _Adaptation(config, objective.sense, controller, output_index) if config.adapter else None
     adapted = inner.names if inner else ()
     win_start, win_end = config.window_bounds() if inner is None else (math.inf, math.inf)
     trace_every = config.trace_every
-    trace_names = ("time", *BAT_INPUTS, *names, *adapted)
+    trace_names = ("time", *input_names, *plant.output_names, *adapted)
     trace = []
     j_sum = pf_sum = 0.0
     n_window = 0
     p = inner.p if inner else []
+    u = []
+    handled = (SimulationError, ArithmeticError, ValueError) if expression_errors else SimulationError
     wall = time.perf_counter()
     t = 0.0
     try:
@@ -215,12 +236,12 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             adapting = inner is not None and inner.adapting(t)
             if adapting:
                 p = inner.propose(t)
-            u = controller(*[y[i] for i in ic]) + perturbation(t)
+            u = control(y, t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
             y = plant.step(dt, u).tolist()
             t_end = t + dt
-            j_inst = objective(*[y[i] for i in io])
+            j_inst = index_of(y, u, t_end)
             if inner is not None and inner.t_c is None:
                 if adapting:
                     win_start, win_end = inner.observe(t_end, y, j_inst)
@@ -229,26 +250,33 @@ def run_episode(plant, config: EpisodeConfig) -> EpisodeResult:
             if win_start < t_end <= win_end + 1e-9:
                 # rectangle rule on the samples at the end of each step
                 j_sum += j_inst
-                pf_sum += y[i_pf]
+                if i_pf is not None:
+                    pf_sum += y[i_pf]
                 n_window += 1
             if t_end >= win_end - 1e-9:
                 break
-    except SimulationError as exc:
+    except handled as exc:
         wall = time.perf_counter() - wall
-        log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
-        return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
-                             trace_names, trace, dict(zip(adapted, p)))
+        if isinstance(exc, SimulationError):
+            log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
+            return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
+                                 trace_names, trace, dict(zip(adapted, p)))
+        reason = f"expression failed at t = {t:.6g} s: {exc}"
+        log.info("episode failed: %s", reason)
+        return EpisodeResult("failed", None, None, t, wall, reason, t, trace_names, trace, dict(zip(adapted, p)))
     wall = time.perf_counter() - wall
     t_final = t + dt
     if trace_every:
         trace.append((t_final, *u, *y, *p))
-    span = n_window * dt
     J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
-    pf_mean = pf_sum / max(n_window, 1)
     extra = inner.result() if inner is not None else {}
-    if not (math.isfinite(J) and span > 0):
+    if not n_window:
         return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
                              trace_names, trace, **extra)
+    if not math.isfinite(J):
+        return EpisodeResult("failed", None, None, t_final, wall, f"the objective is not finite ({J})", None,
+                             trace_names, trace, **extra)
+    pf_mean = pf_sum / n_window if i_pf is not None else None
     return EpisodeResult("ok", J, pf_mean, t_final, wall, "", None, trace_names, trace, **extra)
 
 
@@ -414,10 +442,8 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     from .generic import GenericController
 
     names = plant.output_names
-    dt = config.dt
-    controller = GenericController(config.control, config.controller, dt, names)
+    controller = GenericController(config.control, config.controller, config.dt, names)
     objective = config.make_objective()
-    n_steps = int(round(config.duration / dt))
     inputs = tuple(plant.input_names)
     signals = config.control.signals
     # the objective reads from env = outputs + inputs + references + [t] + its parameters
@@ -426,66 +452,11 @@ def run_generic_episode(plant, config: EpisodeConfig) -> EpisodeResult:
     for i, n in enumerate((*names, *inputs, *signals, "t", *params_used)):
         position.setdefault(n, i)
     io = [position[n] for n in objective.MEASURED]
-    inner = _Adaptation(config, objective.sense, controller, {n: i for i, n in enumerate(names)}) \
-        if config.adapter else None
-    adapted = inner.names if inner else ()
-    win_start, win_end = config.window_bounds() if inner is None else (math.inf, math.inf)
-    trace_every = config.trace_every
-    trace_names = ("time", *inputs, *names, *adapted)
-    trace = []
-    j_sum = 0.0
-    n_window = 0
-    p = inner.p if inner else []
     params = controller.params
-    u = []
-    wall = time.perf_counter()
-    t = 0.0
-    try:
-        y = plant.reset(config.plant).tolist()
-        controller.reset()
-        for k in range(n_steps):
-            t = k * dt
-            adapting = inner is not None and inner.adapting(t)
-            if adapting:
-                p = inner.propose(t)
-            u = controller(y, t)
-            if trace_every and k % trace_every == 0:
-                trace.append((t, *u, *y, *p))
-            y = plant.step(dt, u).tolist()
-            t_end = t + dt
-            env = y + u + controller.refs + [t_end] + [params[n] for n in params_used]
-            j_inst = objective(*[env[i] for i in io])
-            if inner is not None and inner.t_c is None:
-                if adapting:
-                    win_start, win_end = inner.observe(t_end, y, j_inst)
-                    p = inner.p
-                continue
-            if win_start < t_end <= win_end + 1e-9:
-                j_sum += j_inst
-                n_window += 1
-            if t_end >= win_end - 1e-9:
-                break
-    except SimulationError as exc:
-        wall = time.perf_counter() - wall
-        log.info("episode failed at t = %.3f s: %s", exc.time, exc.reason)
-        return EpisodeResult("failed", None, None, float(exc.time), wall, exc.reason, float(exc.time),
-                             trace_names, trace, dict(zip(adapted, p)))
-    except (ArithmeticError, ValueError) as exc:
-        wall = time.perf_counter() - wall
-        reason = f"expression failed at t = {t:.6g} s: {exc}"
-        log.info("episode failed: %s", reason)
-        return EpisodeResult("failed", None, None, t, wall, reason, t, trace_names, trace, dict(zip(adapted, p)))
-    wall = time.perf_counter() - wall
-    t_final = t + dt
-    if trace_every:
-        trace.append((t_final, *u, *y, *p))
-    span = n_window * dt
-    J = j_sum * dt if objective.integral else j_sum / max(n_window, 1)
-    extra = inner.result() if inner is not None else {}
-    if not span > 0:
-        return EpisodeResult("failed", None, None, t_final, wall, "empty evaluation window", None,
-                             trace_names, trace, **extra)
-    if not math.isfinite(J):
-        return EpisodeResult("failed", None, None, t_final, wall, f"the objective is not finite ({J})", None,
-                             trace_names, trace, **extra)
-    return EpisodeResult("ok", J, None, t_final, wall, "", None, trace_names, trace, **extra)
+
+    def index_of(y, u, t_end):
+        env = y + u + controller.refs + [t_end] + [params[n] for n in params_used]
+        return objective(*[env[i] for i in io])
+
+    return _closed_loop(plant, config, controller, objective, controller, index_of, inputs,
+                        {n: i for i, n in enumerate(names)}, expression_errors=True)
