@@ -2,10 +2,10 @@
 duration, with fixed controller parameters or an inner-loop adapter moving
 them.  The only place that steps the plant in a loop.
 
-Two loops share one structure: :func:`run_episode` flies the BAT with its
-flight controller, flow perturbation and index (eqs 14-28), unchanged and
-tuned for speed; :func:`run_generic_episode` drives any FMU with the
-generic controller of :mod:`codesign.generic` and an expression objective.
+One loop, :func:`_closed_loop`, serves two episodes: :func:`run_episode`
+flies the BAT with its flight controller, flow perturbation and index
+(eqs 14-28); :func:`run_generic_episode` drives any FMU with the generic
+controller of :mod:`codesign.generic` and an expression objective.
 :func:`run_episode_on` picks the one a configuration asks for.
 """
 from __future__ import annotations
