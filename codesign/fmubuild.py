@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from .errors import ToolchainError
 
-__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain"]
+__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver"]
 
 log = logging.getLogger(__name__)
 
@@ -153,14 +153,20 @@ def build_fmu(name: str = "bat", out: str | os.PathLike | None = None, force: bo
             _build(src, target_dir, spec.model, spec.target)
         else:
             log.info("using cached %s", fmu)
-    if out is not None:
-        dest = pathlib.Path(out)
-        if dest.is_dir():
-            dest = dest / fmu.name
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(fmu, dest)
-        return dest.resolve()
-    return fmu
+    return deliver(fmu, out)
+
+
+def deliver(fmu: pathlib.Path, out=None) -> pathlib.Path:
+    """A built FMU where the caller wants it: ``fmu`` itself (the cache) for
+    ``out`` None, else a copy at ``out`` (a file, or a folder to put it in)."""
+    if out is None:
+        return fmu
+    dest = pathlib.Path(out)
+    if dest.is_dir():
+        dest = dest / fmu.name
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(fmu, dest)
+    return dest.resolve()
 
 
 def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str, target: str = "fmu"):

@@ -108,14 +108,9 @@ def build(variant: str = "oscillator", out=None) -> pathlib.Path:
                 target_dir.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(staging, fmu.with_suffix(".tmp"))
                 fmu.with_suffix(".tmp").replace(fmu)
-    if out is not None:
-        dest = pathlib.Path(out)
-        if dest.is_dir():
-            dest = dest / fmu.name
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(fmu, dest)
-        return dest.resolve()
-    return fmu
+    from codesign.fmubuild import deliver
+
+    return deliver(fmu, out)
 
 
 def main(argv=None):
