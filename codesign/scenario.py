@@ -797,8 +797,9 @@ class _Builder:
         if (info.min is not None and f < info.min) or (info.max is not None and f > info.max):
             lo = "-inf" if info.min is None else f"{unit.from_internal(unit.from_fmu(info.min)):g}"
             hi = "inf" if info.max is None else f"{unit.from_internal(unit.from_fmu(info.max)):g}"
-            raise ScenarioError(self.source, where, f"{value:g} {unit.name} is outside the FMU's declared range "
-                                f"[{lo}, {hi}] {unit.name}")
+            shown = "" if unit.name in ("", "1") else f" {unit.name}"  # dimensionless: no unit
+            raise ScenarioError(self.source, where, f"{value:g}{shown} is outside the FMU's declared range "
+                                f"[{lo}, {hi}]{shown}")
         return q
 
     def set_plant(self, scenario, desc, where, name, value):

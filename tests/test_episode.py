@@ -91,7 +91,7 @@ def test_episode_command_writes_trace_and_summary(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--set", "theta_spp=5"], "unknown name 'theta_spp'; did you mean theta_sp"),
     (["--set", "theta_sp=80"], "theta_sp: 80 deg is outside [-30, 45] deg"),
-    (["--set", "x_cm=1.5"], "x_cm: 1.5 1 is outside the FMU's declared range [0.01, 0.99]"),
+    (["--set", "x_cm=1.5"], "x_cm: 1.5 is outside the FMU's declared range [0.01, 0.99]"),
     (["--set", "theta_sp=abc"], "'abc' is not a number"),
 ])
 def test_episode_command_names_bad_input_in_one_line(tmp_path, args, message):
