@@ -37,7 +37,8 @@ import time
 
 import numpy as np
 
-from codesign.episode import BAT_INPUTS, plant_outputs, run_episode
+from codesign.cases.bat import BAT_INPUTS, plant_outputs
+from codesign.episode import make_objective, run_episode
 from codesign.flight import FlightController, FlowPerturbation
 from codesign.plant import FMUPlant
 from codesign.scenario import load_scenario
@@ -101,9 +102,9 @@ def controller_only(config, names, outputs):
     """run_episode's loop body with ``plant.step`` replaced by a lookup of the
     recorded output row; returns (wall, J)."""
     index = {n: names.index(n) for n in names}
-    controller = FlightController(config.mode, config.controller, config.dt)
-    perturbation = FlowPerturbation(config.perturbation)
-    objective = config.make_objective()
+    controller = FlightController(config.control.mode, config.controller, config.dt)
+    perturbation = FlowPerturbation(config.control.perturbation)
+    objective = make_objective(config)
     win_start, win_end = config.window_bounds()
     dt = config.dt
     n_steps = int(round(config.duration / dt))

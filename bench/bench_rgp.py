@@ -10,8 +10,9 @@ from the same prior, to
 1. ``fast``: ``RGPCFilter.update_scalar`` (x += G (z - h x), P -= G (h P)
    as one in-place BLAS rank-one update that keeps P exactly symmetric,
    plus a full symmetrisation every 100 updates: O(s^2));
-2. ``filterpy``: ``KalmanFilter.update(z, R=R', H=h')`` (Joseph form:
-   O(s^3)).
+2. ``filterpy``: ``RGPCFilter.update_filterpy``, the filter with
+   ``kalman_update = "filterpy"``: filterpy's own ``KalmanFilter.predict``
+   (F = I, Q = 0) and ``update`` with H = h', R = R' (Joseph form: O(s^3)).
 
 It prints the time per update of each, the speed-up, the whole RGP-C step
 (inference of eq 63 by a Cholesky solve plus the fast update) and the
@@ -30,17 +31,16 @@ import math
 import time
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from codesign.inner import RGPCFilter, regular_grid
 
 SIZES = (25, 100, 400)
 
 
-def make_filter(s, dt, tau):
+def make_filter(s, dt, tau, kalman_update="rank_one"):
     n = int(round(math.sqrt(s)))
     filt = RGPCFilter(regular_grid(n, 2), length_scale=0.2, signal_var=1.0, noise_var=0.05, tau=tau, dt=dt,
-                      prior_mean=1.0)
+                      prior_mean=1.0, kalman_update=kalman_update)
     filt.reset()
     return filt
 
@@ -71,16 +71,11 @@ def time_fast(s, data, tau, dt):
 
 
 def time_filterpy(s, data, tau, dt):
-    prior = make_filter(s, dt, tau)
-    kf = KalmanFilter(dim_x=s, dim_z=1)
-    kf.x = prior.kf.x.copy()
-    kf.P = prior.kf.P.copy()
-    kf.Q = np.zeros((s, s))
-    zs = [(np.array([[z]]), np.array([[R]]), h[None, :]) for z, h, R in data]
+    filt = make_filter(s, dt, tau, "filterpy")
     t0 = time.perf_counter()
-    for z, R, H in zs:
-        kf.update(z, R=R, H=H)
-    return (time.perf_counter() - t0) / len(data), kf
+    for z, h, R in data:
+        filt.update_filterpy(z, h, R)
+    return (time.perf_counter() - t0) / len(data), filt
 
 
 def time_full_step(s, us, tau, dt):
@@ -107,9 +102,9 @@ def main(argv=None):
         ref = min(time_filterpy(s, data, tau, dt)[0] for _ in range(args.repeat))
         full = min(time_full_step(s, us, tau, dt) for _ in range(args.repeat))
         _, filt = time_fast(s, data, tau, dt)
-        _, kf = time_filterpy(s, data, tau, dt)
-        dx = float(np.abs(filt.kf.x - kf.x).max())
-        dP = float(np.abs(filt.kf.P - kf.P).max())
+        _, reference = time_filterpy(s, data, tau, dt)
+        dx = float(np.abs(filt.kf.x - reference.kf.x).max())
+        dP = float(np.abs(filt.kf.P - reference.kf.P).max())
         print(f"{s:>5} {n_steps:>6} {fast * 1e6:>13.1f} {ref * 1e6:>17.1f} {ref / fast:>8.1f}x "
               f"{full * 1e6:>13.1f} {dx:>9.1e} {dP:>9.1e}")
 

@@ -56,8 +56,8 @@ def cmd_episode(args):
     if not result.ok:
         print(f"codesign episode: episode failed at t = {result.failure_time:.3f} s: {result.reason}", file=sys.stderr)
         return 1
-    label = "J (eq 22)" if scenario.objective == "quality_of_flight" else "mean power factor (eq 24)"
-    print(f"{scenario.name}: {scenario.mode} flight, {result.simulated_seconds:g} s simulated in "
+    label = scenario.index_label()
+    print(f"{scenario.name}: {scenario.case_title()}, {result.simulated_seconds:g} s simulated in "
           f"{result.wall_seconds:.2f} s wall")
     if scenario.adapter is not None:
         print("  " + _adapted_line(scenario, result))
@@ -65,8 +65,8 @@ def cmd_episode(args):
         window = (start, result.simulated_seconds)
     else:
         window = scenario.window
-    print(f"  {label} over [{window[0]:g}, {window[1]:g}] s: {result.J:.6g}; "
-          f"mean power factor {result.power_factor_mean:.4f}")
+    means = "".join(f"; {key.replace('_', ' ')} {value:.4f}" for key, value in result.means.items())
+    print(f"  {label} over [{window[0]:g}, {window[1]:g}] s: {result.J:.6g}{means}")
     print(f"  wrote {out / 'trace.csv'} and {out / 'summary.json'}")
     return 0
 
@@ -185,7 +185,7 @@ def cmd_sweep(args):
         executor.close()
     from .scenario import load_scenario
     scenario = load_scenario(args.scenario, mode=args.mode, assignments=assignments)
-    sense = "min" if scenario.objective == "quality_of_flight" else "max"
+    sense = scenario.sense
     table = format_table(rows)
     if args.best_over:
         if args.best_over not in rows[0][0]:
@@ -316,7 +316,7 @@ def build_parser():
 
     def scenario_options(p):
         p.add_argument("scenario", nargs="?", help="scenario TOML (default: the bundled BAT, nominal values)")
-        p.add_argument("--mode", choices=["stationary", "squarewave", "crosswind"], help="flight mode")
+        p.add_argument("--mode", help="the case's mode (the BAT's flight modes: stationary, squarewave, crosswind)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="controller, perturbation, objective or plant parameter (angles in degrees)")
         p.add_argument("--duration", type=float, help="episode length, s")

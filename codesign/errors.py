@@ -1,7 +1,7 @@
 """Exceptions raised by codesign; each subclasses a builtin so callers can
 catch them as usual."""
 
-__all__ = ["CodesignError", "ToolchainError", "FMUError", "SimulationError"]
+__all__ = ["CodesignError", "ToolchainError", "FMUError", "ScenarioError", "SimulationError"]
 
 
 class CodesignError(Exception):
@@ -14,6 +14,19 @@ class ToolchainError(CodesignError, RuntimeError):
 
 class FMUError(CodesignError, ValueError):
     """An FMU is missing, foreign, or used with names/values it does not accept."""
+
+
+class ScenarioError(CodesignError, ValueError):
+    """A scenario (or --set) mistake: ``file: field: reason``.
+
+    When a file has several mistakes, the first is raised and ``errors``
+    lists them all (the message has one line per mistake)."""
+
+    def __init__(self, source, field_name, reason, more=()):
+        self.source, self.field, self.reason = str(source), field_name, reason
+        self.errors = [self, *more]
+        lines = [f"{e.source}: {e.field}: {e.reason}" if e.field else f"{e.source}: {e.reason}" for e in self.errors]
+        super().__init__("\n".join(lines))
 
 
 class SimulationError(CodesignError, RuntimeError):

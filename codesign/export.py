@@ -41,8 +41,11 @@ import zipfile
 from dataclasses import asdict, dataclass, field
 
 from . import __version__
+from .cases import case_of
+from .episode import make_objective
 from .errors import CodesignError
-from .study import file_sha256
+from .rundir import RESULT_NAME, file_sha256, load_run
+from .units import BASE, parse_unit
 
 __all__ = ["FORMATS", "ExportError", "Entry", "Export", "collect", "write", "export_run", "check_format",
            "read_ssv", "simulate_ssp", "modelica_unit"]
@@ -59,7 +62,6 @@ NS = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "cd": "urn:codesign:export:1"}
 ANNOTATION = {"controller": "org.codesign.controller", "flow": "org.codesign.flow",
               "objective": "org.codesign.objective", "provenance": "org.codesign.provenance"}
-_BASE_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 class ExportError(CodesignError, ValueError):
@@ -124,68 +126,28 @@ class Export:
 # -- collecting ----------------------------------------------------------------
 
 def _load_run(run_dir: pathlib.Path):
-    """(result.json, the scenario as run, the study's FMU)."""
-    from .scenario import load_scenario
-    from .store import Store
-
-    path = run_dir / "result.json"
+    """(result.json, the scenario as run, the study's FMU) of a finished
+    study; the FMU (the study's own, a --fmu replacement, or the bundled BAT
+    where result.json or a build now has it) is checked against the sha256
+    it ran with (codesign.rundir)."""
     if not run_dir.is_dir():
         raise ExportError(f"{run_dir}: no such run directory")
-    if not path.is_file():
-        raise ExportError(f"{run_dir}: no result.json: the study has not finished (continue it with "
+    if not (run_dir / RESULT_NAME).is_file():
+        raise ExportError(f"{run_dir}: no {RESULT_NAME}: the study has not finished (continue it with "
                           f"`codesign resume {run_dir}`)")
-    try:
-        result = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ExportError(f"{path}: not valid JSON ({exc})") from None
-    if not result.get("best"):
-        raise ExportError(f"{run_dir}: the study has no best design to export (status {result.get('status')}: "
-                          f"{result.get('reason', '')})")
-    store = Store(run_dir)
-    try:
-        text, source = store.meta("scenario_text"), store.meta("scenario_source")
-        overrides = store.meta("overrides", {}) or {}
-        fmu = store.meta("fmu")
-    finally:
-        store.close()
-    if text is None:
-        raise ExportError(f"{run_dir / 'study.sqlite'}: holds no scenario (meta scenario_text)")
-    if fmu and not str(fmu).startswith("bundled:"):
-        # the FMU the study ran (its own or a --fmu replacement): the scenario is checked against it
-        fmu_path = _fmu_of(run_dir, result, [fmu])
-        scenario = load_scenario(source, mode=overrides.get("mode"), assignments=overrides.get("assignments", ()),
-                                 text=text, fmu=fmu_path)
-        scenario.fmu = str(fmu_path)
-        return result, scenario, fmu_path
-    scenario = load_scenario(source, mode=overrides.get("mode"), assignments=overrides.get("assignments", ()),
-                             text=text)
-    if fmu:
-        scenario.fmu = fmu
-    extra = []
-    try:
-        extra.append(scenario.fmu_path())
-    except CodesignError as exc:
-        log.warning("%s", exc)
-    return result, scenario, _fmu_of(run_dir, result, extra)
-
-
-def _fmu_of(run_dir, result, more=()) -> pathlib.Path:
-    """The study's FMU (result.json's, else one of ``more``), checked against
-    the sha256 it ran with."""
-    want = result.get("fmu_sha256")
-    candidates = [pathlib.Path(result["fmu"])] if result.get("fmu") else []
-    candidates += [pathlib.Path(p) for p in more if pathlib.Path(p) not in candidates]
-    for path in candidates:
-        if path.is_file() and (want is None or file_sha256(path) == want):
-            return path
-    shown = ", ".join(str(p) for p in candidates) or "none recorded"
-    raise ExportError(f"{run_dir}: the study's FMU (sha256 {str(want)[:12]}) is not at {shown} any more, or has "
-                      "changed since the study ran: its values would not belong to that FMU")
+    with load_run(run_dir) as run:
+        result = run.result
+        if not result.get("best"):
+            raise ExportError(f"{run_dir}: the study has no best design to export (status {result.get('status')}: "
+                              f"{result.get('reason', '')})")
+        if run.fmu_path is None:
+            raise ExportError(f"{run_dir}: {run.fmu_problem}: its values would not belong to that FMU")
+        if run.scenario is None:
+            raise run.scenario_error
+    return result, run.scenario, run.fmu_path
 
 
 def _unit_base(unit, fmu_units):
-    from .similarity import parse_unit
-
     if not unit:
         return {}
     if unit in fmu_units:
@@ -217,21 +179,9 @@ def _si_unit(spec):
     return "rad" if spec.unit == "deg" else spec.unit
 
 
-def _internal_unit(desc, ref) -> str:
-    """The unit of a variable's internal value (codesign.units): the typed
-    unit when it converts by factor 1, else the SI unit of the FMU's."""
-    from .units import si_name
-
-    u = ref.unit
-    if u.factor == 1.0:
-        return u.name
-    fmu = desc.units.get(ref.info.unit)
-    return si_name(fmu.exponents) if fmu is not None else ("rad" if u.name == "deg" else ref.info.unit or "")
-
-
 def _describe(run_dir, fmu_path):
     from .errors import FMUError
-    from .plant import describe_fmu
+    from .modeldesc import describe_fmu
 
     try:
         return describe_fmu(fmu_path)
@@ -253,7 +203,7 @@ def _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
     earlier ones as they do when the plant is set); with ``scale`` every
     other settable parameter too, at the FMU's start value."""
     from .errors import FMUError
-    from .plant import VariableRef
+    from .modeldesc import VariableRef
 
     spec = scenario.plant_spec
     name_map = dict(spec.name_map) if spec is not None else {}
@@ -345,27 +295,9 @@ def _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
 
 
 def _controller_units(desc, scenario) -> dict:
-    """Generic-controller parameters typed in a measurement's unit that
-    converts (a set-point typed in mm): name -> the unit of its SI value."""
-    from .errors import FMUError
-    from .generic import LOOP_FIELDS
-
-    control = getattr(scenario, "control", None)
-    if control is None:
-        return {}
-    spec = scenario.plant_spec
-    name_map = dict(spec.name_map) if spec is not None else {}
-    typed_units = dict(spec.units) if spec is not None else {}
-    out = {}
-    for lp in control.loops:
-        try:
-            ref = desc.resolve(lp.measure, name_map.get(lp.measure), typed_units.get(lp.measure))
-        except FMUError:
-            continue
-        for short in lp.fields():
-            if LOOP_FIELDS[short][4] == "y":
-                out[lp.parameter(short)] = _internal_unit(desc, ref)
-    return out
+    """Controller parameters typed in a measurement's unit that converts (a
+    generic set-point typed in mm): name -> the unit of its SI value."""
+    return case_of(scenario.control).si_units(scenario.control, desc, scenario.plant_spec)
 
 
 def collect(run_dir, scale=None, laws="dissertation") -> Export:
@@ -375,7 +307,6 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     exported, since the lab-scale defaults of the FMU are not those of
     another scale)."""
     from .fmuinfo import read_fmu_info
-    from .flight.parameters import PERTURBATION_PARAMETERS
     from .similarity import TIME_LAW, SimilarityError, check_scalable, law_for
 
     run_dir = pathlib.Path(run_dir)
@@ -394,7 +325,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         if scenario.design else set()
     si_units = _controller_units(desc, scenario)
     for kind, values, specs in (("controller", controller, scenario.controller_specs),
-                                ("flow", scenario.perturbation, PERTURBATION_PARAMETERS)):
+                                *case_of(scenario.control).exported_tables(scenario.control)):
         for name, value in values.items():
             spec = specs.get(name)
             if name in adapted and kind == "controller":
@@ -428,7 +359,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
 
         try:
             check_scalable([(e.kind, law_name(e)) for e in entries] +
-                           [("objective", k) for k in objective["weights"]], L, laws)
+                           [("objective", k) for k in objective.get("weights", ())], L, laws)
         except SimilarityError as exc:
             if info.model_name != "BAT" and "no similarity law" in str(exc):
                 raise SimilarityError(
@@ -496,7 +427,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
 
 def _objective(result, scenario) -> dict:
     best = result["best"]
-    integral = scenario.episode_config().make_objective().integral
+    integral = make_objective(scenario.episode_config()).integral
     episode = best.get("objective_episode")
     if episode is not None:
         how = "fixed-parameter episode at these values (the 'optimal system' row of the Table 16 comparison)"
@@ -506,7 +437,7 @@ def _objective(result, scenario) -> dict:
         how = "none: the study reports no objective at this design"
     return {"kind": scenario.objective, "sense": scenario.sense, "value": best.get("objective"),
             "unit": "s" if integral else "1", "episode": episode, "measured_by": how, "mode": scenario.mode,
-            "dt": scenario.dt, "weights": dict(zip(("k1", "k2", "k3"), scenario.weights)),
+            "dt": scenario.dt, **case_of(scenario.control).objective_details(scenario.control),
             "predicted": best.get("predicted_J"), "confirm": best.get("confirm")}
 
 
@@ -734,7 +665,7 @@ def write_mat(export, path):
     data["objective"] = {"kind": obj["kind"], "sense": obj["sense"],
                          "value": np.nan if obj["value"] is None else float(obj["value"]), "unit": obj["unit"],
                          "measured_by": obj["measured_by"], "mode": obj["mode"], "dt": obj["dt"],
-                         "weights": obj["weights"]}
+                         **({"weights": obj["weights"]} if "weights" in obj else {})}
     if obj.get("episode"):
         data["objective"]["duration"] = float(obj["episode"]["duration"])
         data["objective"]["window"] = np.array(obj["episode"]["window"], dtype=float)
@@ -752,7 +683,7 @@ def modelica_unit(base) -> str:
     def part(items):
         return ".".join(f"{u}{abs(p) if abs(p) != 1 else ''}" for u, p in items)
 
-    items = [(u, base[u]) for u in _BASE_ORDER if base.get(u)]
+    items = [(u, base[u]) for u in BASE if base.get(u)]
     num, den = [i for i in items if i[1] > 0], [i for i in items if i[1] < 0]
     text = part(num) or "1"
     if den:
@@ -847,7 +778,7 @@ def _units_element(tag, entries):
     el = etree.Element(tag)
     for name, (base, factor, offset) in units.items():
         u = etree.SubElement(el, f"{{{NS['ssc']}}}Unit", name=name)
-        attrs = {k: str(base[k]) for k in _BASE_ORDER if base.get(k)}
+        attrs = {k: str(base[k]) for k in BASE if base.get(k)}
         if factor != 1.0:
             attrs["factor"] = _num(factor)
         if offset != 0.0:
@@ -910,7 +841,7 @@ def _objective_attrs(obj):
     window = ep.get("window") or [None, None]
     return {"kind": obj["kind"], "sense": obj["sense"], "value": obj["value"], "unit": obj["unit"],
             "measured_by": obj["measured_by"], "mode": obj["mode"], "dt": obj["dt"], "duration": ep.get("duration"),
-            "window_start": window[0], "window_end": window[1], "weights": obj["weights"],
+            "window_start": window[0], "window_end": window[1], "weights": obj.get("weights"),
             "predicted": obj.get("predicted"), "expected_value": obj.get("expected_value"),
             "scaled_times": obj.get("scaled_times"), "scale_note": obj.get("scale_note")}
 

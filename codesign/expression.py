@@ -18,7 +18,8 @@ import ast
 import math
 from dataclasses import dataclass
 
-__all__ = ["ExpressionError", "Expression", "FUNCTIONS", "AGGREGATES", "compile_expression", "parse_objective"]
+__all__ = ["ExpressionError", "Expression", "FUNCTIONS", "AGGREGATES", "compile_expression", "parse_objective",
+           "ExpressionObjective"]
 
 #: aggregates an objective may apply over the evaluation window
 AGGREGATES = ("integral", "mean")
@@ -225,3 +226,20 @@ def _reject_nested_aggregates(text, node):
     for sub in ast.walk(node):
         if isinstance(sub, ast.Call) and isinstance(sub.func, ast.Name) and sub.func.id in AGGREGATES:
             raise ExpressionError(f"{text!r}: {sub.func.id}() can only be the whole objective")
+
+
+class ExpressionObjective:
+    """J_inst = the integrand; the index is its integral (rectangle rule) or
+    its mean over the evaluation window, like eqs 22 and 24."""
+
+    def __init__(self, spec):
+        """``spec``: a codesign.specs.ObjectiveSpec."""
+        known = set(spec.names)
+        self.spec = spec
+        self.expression: Expression = compile_expression(spec.integrand, lambda n: n if n in known else None)
+        self.MEASURED = self.expression.names
+        self.sense = spec.sense
+        self.integral = spec.aggregate == "integral"
+
+    def __call__(self, *values):
+        return self.expression.fn(*values)

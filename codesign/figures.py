@@ -1,39 +1,33 @@
 """Figures of a study, drawn from its run directory (dissertation Fig 16-40).
 
-Two layers:
+One function per figure, each taking data and returning a
+:class:`matplotlib.figure.Figure` (Agg canvas: no display is needed and
+pyplot is never imported).  The data come from :mod:`codesign.replay`
+(the replayed outer loop, the rerun confirmation and Table 16 episodes, all
+from a :class:`codesign.rundir.StudyRun`) and from bench/pareto.py's output
+(:func:`read_pareto`).
 
-- *data*: :func:`load_run` reads the store and result.json;
-  :func:`replay_outer` rebuilds the outer strategy by replaying the stored
-  episodes exactly as :func:`codesign.study.run_study` does (the response
-  surface and the reduced space after every iteration);
-  :func:`trace_inner` reruns one adaptive episode of the store (the
-  confirmation, deterministic) with a recorder around its adapter (the
-  commanded parameters, J_inst, and the adapter's mean, variance and reduced
-  mask over time); :func:`trace_comparison` reruns the Table 16 episodes
-  with traces; :func:`read_pareto` parses bench/pareto.py's output.
-- *plots*: one function per figure, each taking that data and returning a
-  :class:`matplotlib.figure.Figure` (Agg canvas: no display is needed and
-  pyplot is never imported).
-
-:func:`render_figures` does both for a run and writes the PNGs; the HTML
-report (:mod:`codesign.report`) embeds them.  See docs/report.md.
+:func:`render_figures` draws every figure a run supports and writes the
+PNGs; the HTML report (:mod:`codesign.report`) embeds them.  See
+docs/report.md.
 """
 from __future__ import annotations
 
-import dataclasses
-import json
 import logging
 import math
 import pathlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FigureError", "Run", "OuterIteration", "InnerTrace", "CaseTrace", "FigureInfo", "load_run", "replay_outer",
-           "trace_inner", "trace_comparison", "read_pareto", "plot_response_surfaces", "plot_inner_exploration",
+from .replay import (CaseTrace, InnerTrace, OuterIteration, ReplayError, inner_record, replay_noise_model,
+                     replay_outer, trace_comparison, trace_inner)
+from .rundir import StudyRun
+
+__all__ = ["FigureError", "FigureInfo", "read_pareto", "plot_response_surfaces", "plot_inner_exploration",
            "plot_inner_surfaces", "plot_rgp_comparison", "plot_pareto", "plot_case_series", "plot_flight_paths",
-           "plot_attitude", "render_figures", "default_pareto", "choose_times", "replay_noise_model",
-           "objective_label", "FIGURE_DPI"]
+           "plot_attitude", "render_figures", "default_pareto", "choose_times", "objective_label",
+           "instantaneous_label", "FIGURE_DPI"]
 
 log = logging.getLogger(__name__)
 
@@ -62,503 +56,7 @@ class FigureError(RuntimeError):
     """A figure that cannot be drawn from this run (the message says why)."""
 
 
-# =========================================================================== data
-
-@dataclass
-class Run:
-    """What a run directory holds, read once (the store is closed again).
-
-    Attributes
-    ----------
-    run_dir : pathlib.Path
-    result : dict or None
-        result.json (None while the study has not finished).
-    meta : dict
-        The store's metadata (scenario text and source, FMU, seed, ...).
-    rows : list of dict
-        The stored per-iteration rows (Tables 9-15), in order.
-    episodes : list of EpisodeRecord
-    batches : dict
-        iteration (0-based) -> proposed SI points.
-    scenario : Scenario or None
-        The scenario as run (None when it no longer loads; see notes).
-    notes : list of str
-        What cannot be drawn and why, for the report.
-    can_rerun : bool
-        Whether episodes of the store can be rerun (the scenario loads and
-        the FMU is the one the study ran).
-    """
-
-    run_dir: pathlib.Path
-    result: dict | None
-    meta: dict
-    rows: list
-    episodes: list
-    batches: dict
-    scenario: object = None
-    notes: list = field(default_factory=list)
-    can_rerun: bool = False
-
-    def episodes_of(self, role, iteration=None):
-        return [r for r in self.episodes if r.role == role and (iteration is None or r.iteration == iteration)]
-
-
-_META_KEYS = ("scenario_text", "scenario_source", "overrides", "fmu", "fmu_sha256", "seed", "codesign_version",
-              "started", "created", "wall_seconds", "status", "reason")
-
-
-def load_run(run_dir) -> Run:
-    """Reads a run directory (study.sqlite, result.json if present).
-
-    Raises
-    ------
-    codesign.store.StoreError
-        When the directory holds no study.
-    """
-    from .store import Store
-
-    run_dir = pathlib.Path(run_dir)
-    store = Store(run_dir)
-    try:
-        meta = {k: store.meta(k) for k in _META_KEYS if store.meta(k) is not None}
-        rows = store.iterations()
-        episodes = store.episodes()
-        batches = {}
-        for it in range(len(rows) + 1):
-            points = store.batch(it)
-            if points is not None:
-                batches[it] = points
-    finally:
-        store.close()
-    result = None
-    path = run_dir / "result.json"
-    if path.is_file():
-        result = json.loads(path.read_text())
-    run = Run(run_dir, result, meta, rows, episodes, batches)
-    _load_scenario(run)
-    return run
-
-
-def _load_scenario(run):
-    from .errors import CodesignError
-    from .scenario import load_scenario
-    from .study import file_sha256
-
-    overrides = run.meta.get("overrides") or {}
-    try:
-        scenario = load_scenario(run.meta.get("scenario_source"), mode=overrides.get("mode"),
-                                 assignments=overrides.get("assignments", ()), text=run.meta.get("scenario_text"))
-        scenario.fmu = run.meta.get("fmu", scenario.fmu)
-        if scenario.outer is not None and run.meta.get("seed") is not None:
-            scenario.outer.seed = run.meta["seed"]
-    except (CodesignError, ValueError, OSError) as exc:
-        run.notes.append(f"the stored scenario no longer loads ({exc}); only the tables and the Pareto fronts "
-                         "are shown")
-        return
-    run.scenario = scenario
-    try:
-        digest = file_sha256(scenario.fmu_path())
-    except (CodesignError, OSError) as exc:
-        run.notes.append(f"the FMU {scenario.fmu} is not available ({exc}); no episode is rerun")
-        return
-    if digest != run.meta.get("fmu_sha256"):
-        run.notes.append(f"the FMU has changed since the study ran (sha256 {digest[:12]} now, "
-                         f"{str(run.meta.get('fmu_sha256'))[:12]} then): no episode is rerun, so the figures "
-                         "that need traces are left out")
-        return
-    run.can_rerun = True
-
-
-# -- outer loop ---------------------------------------------------------------
-
-@dataclass
-class OuterIteration:
-    """The outer strategy's state after one iteration's update().
-
-    All points are SI, shape (n, d); arrays over the candidate set have
-    shape (N,).
-    """
-
-    iteration: int           # 1-based, as in the tables
-    candidates: object       # the CandidateSet (its mask is the final one: use ``mask``)
-    mean: np.ndarray
-    var: np.ndarray
-    mask: np.ndarray         # the reduced space after this iteration
-    best: np.ndarray         # perceived optimum p*
-    predicted_J: float
-    predicted_sd: float
-    reduced_percent: float
-    ok_points: np.ndarray    # evaluated in this iteration
-    ok_J: np.ndarray
-    failed_points: np.ndarray
-    earlier_points: np.ndarray
-    next_batch: np.ndarray | None  # the batch proposed for the next iteration, if stored
-    k_conf: float = 1.96
-
-
-def replay_outer(run: Run) -> list[OuterIteration]:
-    """The response surface and reduced space after every stored iteration.
-
-    Replays tell / exclude / update with the study's random streams, as
-    :func:`codesign.study.run_study` does on resume, so the surfaces are the
-    ones the study decided on.  A replay that reaches a different perceived
-    optimum than the stored row is logged (and noted on the run)."""
-    from .outer import CandidateSet, make_strategy
-    from .study import tell_results
-
-    scenario = run.scenario
-    if scenario is None or scenario.outer is None:
-        raise FigureError("no outer loop to replay (the scenario did not load)")
-    outer, space = scenario.outer, scenario.design
-    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
-    strategy = make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
-    k_conf = float(strategy.settings.get("k_conf", strategy.settings.get("z_threshold", 1.96)))
-    out = []
-    seen = []
-    for iteration, row in enumerate(run.rows):
-        points = run.batches.get(iteration)
-        if points is None:
-            break
-        by_slot = {r.slot: r for r in run.episodes_of("batch", iteration)}
-        results = [by_slot[s] for s in range(len(points)) if s in by_slot]
-        ok, failed = tell_results(strategy, scenario, results)
-        summary = strategy.update(np.random.default_rng([outer.seed, iteration, 1]))
-        mean, var = strategy.predict(candidates.points)
-        best = np.array([summary.best_point[n] for n in space.names])
-        stored = np.array([row["best_design"][n] * u[1] for n, u in zip(space.names, space.units)])
-        if not np.allclose(best, stored, rtol=1e-9, atol=1e-12):
-            msg = (f"iteration {iteration + 1}: the replayed outer loop reaches {space.typed(best)}, the store "
-                   f"says {row['best_design']}; the figure shows the replay")
-            log.warning(msg)
-            run.notes.append(msg)
-        nxt = run.batches.get(iteration + 1)
-        out.append(OuterIteration(
-            iteration=iteration + 1, candidates=candidates, mean=np.asarray(mean), var=np.asarray(var),
-            mask=candidates.mask.copy(), best=best, predicted_J=summary.predicted_J,
-            predicted_sd=summary.predicted_sd, reduced_percent=summary.reduced_percent,
-            ok_points=_points([r.design for r in ok], space), ok_J=np.array([r.J for r in ok], dtype=float),
-            failed_points=_points([r.design for r in failed], space), earlier_points=_points(seen, space),
-            next_batch=None if nxt is None else _points(nxt, space), k_conf=k_conf))
-        seen.extend(r.design for r in results)
-    return out
-
-
-def _points(points, space):
-    return np.array(points, dtype=float).reshape(-1, len(space.names))
-
-
-# -- inner loop -----------------------------------------------------------------
-
-class _Recorder:
-    """Wraps an inner-loop adapter: passes every call through and records
-    what the adapter saw and believed (no call that draws random numbers)."""
-
-    def __init__(self, adapter, snapshot_every):
-        self.adapter = adapter
-        self.snapshot_every = float(snapshot_every)
-
-    def __getattr__(self, name):  # basis, mean, ... for the episode's surface report
-        return getattr(self.adapter, name)
-
-    def reset(self, p0):
-        self.adapter.reset(p0)
-        self.t, self.p, self.J = [], [], []
-        self.snapshots = []  # (t, mean, var, mask)
-        self._next = -math.inf
-
-    def propose(self, t):
-        return self.adapter.propose(t)
-
-    def observe(self, t, p_c, J_inst):
-        was = self.adapter.converged
-        self.adapter.observe(t, p_c, J_inst)
-        if was:
-            return
-        self.t.append(float(t))
-        self.p.append(np.array(p_c, dtype=float))
-        self.J.append(float(J_inst))
-        if t >= self._next or self.adapter.converged:
-            self.snapshot(t)
-            self._next = t + self.snapshot_every
-
-    def snapshot(self, t):
-        a = self.adapter
-        if getattr(a, "basis", None) is None or getattr(a, "mean", None) is None:
-            return  # extremum seeking keeps no surface
-        mean = a.mean
-        filt = getattr(a, "filter", None)
-        var = np.diag(filt.kf.P).copy() if filt is not None and getattr(filt, "kf", None) is not None else None
-        mask = a.reduced_mask
-        self.snapshots.append((float(t), np.asarray(mean, dtype=float).copy(), var,
-                               None if mask is None else np.asarray(mask).copy()))
-
-    @property
-    def converged(self):
-        return self.adapter.converged
-
-    def best(self):
-        return self.adapter.best()
-
-    def optimum_variance(self):
-        return self.adapter.optimum_variance()
-
-    @property
-    def reduced_mask(self):
-        return self.adapter.reduced_mask
-
-
-def _recording_spec(spec, sink, snapshot_every):
-    from .episode import AdapterSpec
-
-    @dataclass
-    class RecordingSpec(AdapterSpec):
-        def build(self, sense, dt):
-            recorder = _Recorder(AdapterSpec.build(self, sense, dt), snapshot_every)
-            sink.append(recorder)
-            return recorder
-
-    return RecordingSpec(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(AdapterSpec)})
-
-
-@dataclass
-class InnerTrace:
-    """One adaptive episode rerun with a recorder (Fig 16, 17, 20, 21, 26, 28).
-
-    Parameter values are as typed (degrees for angles); ``factors`` converts
-    them to SI.
-
-    Attributes
-    ----------
-    kind : str
-        The adapter ("rgp", "extremum_seeking", "entropy_doe").
-    names, units : tuple of str
-    lower, upper : ndarray, shape (d,)
-    t, p, J : observation times (s), commanded parameters (n, d) and the
-        instantaneous index J_inst the adapter was given, up to t_c.
-    snapshots : list of (t, mean (s,), var (s,) or None, mask (s,) or None)
-        The adapter's response surface over its basis every snapshot_every s.
-    basis : ndarray, shape (s, d) or None
-    points_per_dim : ndarray of int or None
-    t_c : float or None
-        When the parameters were frozen (converged, or forced).
-    converged : bool
-    best : ndarray, shape (d,)
-    trace_names, trace : the episode trace (every trace_every-th sample).
-    window : (start, end) of the evaluation window, s
-    warmup : s
-    J : float
-        The rerun's index; ``stored_J`` the store's (equal when reproduced).
-    """
-
-    role: str
-    design: dict
-    kind: str
-    names: tuple
-    units: tuple
-    factors: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    t: np.ndarray
-    p: np.ndarray
-    J_inst: np.ndarray
-    snapshots: list
-    basis: np.ndarray | None
-    points_per_dim: np.ndarray | None
-    t_c: float | None
-    converged: bool
-    best: np.ndarray
-    trace_names: tuple
-    trace: np.ndarray
-    window: tuple
-    warmup: float
-    J: float | None
-    stored_J: float | None
-    sense: str
-    settings: dict
-    k_conf: float = 1.96
-
-    @property
-    def reproduced(self):
-        return (self.J is not None and self.stored_J is not None
-                and math.isclose(self.J, self.stored_J, rel_tol=1e-9, abs_tol=1e-12))
-
-    def column(self, name):
-        return self.trace[:, self.trace_names.index(name)]
-
-
-def trace_inner(run: Run, record=None, trace_every=4, snapshot_every=2.0) -> InnerTrace:
-    """Reruns an adaptive episode of the store with a recorder.
-
-    Parameters
-    ----------
-    run : Run
-    record : EpisodeRecord, optional
-        Default: the confirmation episode, else the best successful batch
-        episode.  Its design and seed give the same episode the study ran
-        (deterministic: the rerun's J equals the stored one).
-    trace_every : int
-        Keep every n-th sample of the episode trace.
-    snapshot_every : float
-        Seconds between snapshots of the adapter's surface.
-    """
-    from .episode import run_episode_on
-    from .study import _Episodes
-
-    scenario = _rerunnable(run)
-    if scenario.adapter is None:
-        raise FigureError("the study has no inner loop (its controller is fixed in each episode)")
-    if getattr(scenario, "control", None) is not None:
-        raise FigureError("inner-loop traces are drawn for the BAT flight controller only")
-    record = record or _inner_record(run)
-    if record is None:
-        raise FigureError("no successful adaptive episode in the store to rerun")
-    config = _Episodes(scenario, None, None, None).config(record.design, record.seed)
-    config.trace_every = int(trace_every)
-    sink = []
-    config.adapter = _recording_spec(config.adapter, sink, snapshot_every)
-    result = run_episode_on(str(scenario.fmu_path()), config)
-    if not sink:
-        raise FigureError("the rerun built no adapter")
-    rec = sink[0]
-    spec = scenario.adapter
-    factors = np.array([_controller_spec(scenario, n).factor for n in spec.names])
-    adapter = rec.adapter
-    basis = getattr(adapter, "basis", None)
-    ppd = getattr(adapter, "points_per_dim", None)
-    if rec.snapshots and rec.snapshots[-1][0] < (rec.t[-1] if rec.t else -math.inf):
-        rec.snapshot(rec.t[-1])  # the state at t_c
-    trace = np.array(result.trace, dtype=float) if result.trace else np.zeros((0, len(result.trace_names)))
-    t_c = result.convergence_time
-    if t_c is None and rec.t:
-        t_c = rec.t[-1]
-    if not result.ok:
-        window = (math.nan, math.nan)
-    else:
-        settle = float(getattr(spec, "settle", 0.0))  # seconds between t_c and the evaluation window
-        window = (t_c + settle, t_c + settle + spec.eval_seconds) if t_c is not None else config.window_bounds()
-    best = np.array([result.controller.get(n, math.nan) for n in spec.names]) / factors
-    return InnerTrace(
-        role=record.role, design=scenario.design.typed(record.design), kind=spec.kind, names=tuple(spec.names),
-        units=tuple(_controller_spec(scenario, n).unit for n in spec.names), factors=factors,
-        lower=np.array(spec.lower) / factors, upper=np.array(spec.upper) / factors,
-        t=np.array(rec.t), p=np.array(rec.p).reshape(-1, len(spec.names)) / factors, J_inst=np.array(rec.J),
-        snapshots=rec.snapshots, basis=None if basis is None else np.asarray(basis) / factors,
-        points_per_dim=None if ppd is None else np.asarray(ppd), t_c=t_c,
-        converged=result.convergence_time is not None, best=best, trace_names=tuple(result.trace_names),
-        trace=trace, window=window, warmup=spec.warmup, J=result.J, stored_J=record.J, sense=scenario.sense,
-        settings=dict(spec.settings), k_conf=float(spec.settings.get("k_conf", 1.96)))
-
-
-def _rerunnable(run):
-    if not run.can_rerun:
-        raise FigureError("episodes of this run cannot be rerun: " + "; ".join(run.notes))
-    return run.scenario
-
-
-def _inner_record(run):
-    confirm = [r for r in run.episodes_of("confirm") if r.ok]
-    if confirm:
-        return confirm[0]
-    ok = [r for r in run.episodes_of("batch") if r.ok]
-    if not ok:
-        return None
-    pick = min if run.scenario.sense == "min" else max
-    return pick(ok, key=lambda r: r.J)
-
-
-def _controller_spec(scenario, name):
-    from .flight.parameters import CONTROLLER_PARAMETERS
-
-    specs = getattr(scenario, "controller_specs", None) or CONTROLLER_PARAMETERS
-    return specs[name]
-
-
-def replay_noise_model(trace: InnerTrace):
-    """The same observations through an RGP adapter with the other noise
-    model (plain RGP for an RGP-C run and the reverse) that never converges:
-    (label, mean over the basis, typed basis).  Fig 17."""
-    from .inner import make_adapter
-
-    if trace.kind != "rgp":
-        raise FigureError(f"Fig 17 compares RGP-C with plain RGP; this inner loop is {trace.kind}")
-    white = bool(trace.settings.get("white_noise", False))
-    settings = {**trace.settings, "white_noise": not white, "min_time": 1e12}
-    factors = trace.factors
-    adapter = make_adapter("rgp", trace.names, trace.lower * factors, trace.upper * factors, sense=trace.sense,
-                           dt=_dt(trace), **settings)
-    adapter.reset(list(trace.p[0] * factors) if len(trace.p) else list(trace.lower * factors))
-    for t, p, J in zip(trace.t, trace.p, trace.J_inst):
-        adapter.observe(t, p * factors, J)
-    return ("RGP-C (colored noise)" if white else "plain RGP (white noise)"), np.asarray(adapter.mean)
-
-
-def _dt(trace):
-    return float(np.median(np.diff(trace.t))) if trace.t.size > 1 else 0.025
-
-
-# -- Table 16 episodes ------------------------------------------------------------
-
-@dataclass
-class CaseTrace:
-    """A fixed-parameter episode of the Table 16 comparison, rerun with a trace."""
-
-    case: str
-    plant: dict
-    controller: dict
-    names: tuple
-    trace: np.ndarray
-    window: tuple
-    weights: tuple
-    objective: str
-    J: float | None
-    stored_J: float | None
-    units: dict = field(default_factory=dict)
-
-    def column(self, name):
-        return self.trace[:, self.names.index(name)]
-
-    @property
-    def reproduced(self):
-        return (self.J is not None and self.stored_J is not None
-                and math.isclose(self.J, self.stored_J, rel_tol=1e-9, abs_tol=1e-12))
-
-
-def trace_comparison(run: Run, trace_every=2) -> list[CaseTrace]:
-    """Reruns the four Table 16 episodes of the store with traces (the
-    configurations :func:`codesign.study.run_study` built for them)."""
-    from .episode import run_episode_on
-    from .study import _Episodes
-
-    scenario = _rerunnable(run)
-    table = (run.result or {}).get("table16")
-    compare = {r.slot: r for r in run.episodes_of("compare")}
-    confirm = [r for r in run.episodes_of("confirm") if r.ok]
-    if not table or not compare or not confirm:
-        raise FigureError("the run has no Table 16 comparison")
-    episodes = _Episodes(scenario, None, None, None)
-    adapted = dict(confirm[0].controller)
-    spec = scenario.adapter
-    nominal = {n: v for n, v in zip(spec.names, spec.initial)} if spec else {}
-    out = []
-    fmu = str(scenario.fmu_path())
-    for slot, row in enumerate(table):
-        record = compare.get(slot)
-        if record is None:
-            continue
-        controller = (adapted if slot in (0, 2) else nominal) if spec else {}  # the order of study._finish
-        config = episodes.config(record.design, None, controller, adaptive=False)
-        config.trace_every = int(trace_every)
-        result = run_episode_on(fmu, config)
-        trace = np.array(result.trace, dtype=float) if result.trace else np.zeros((0, len(result.trace_names)))
-        units = {n: u[0] for n, u in zip(scenario.design.names, scenario.design.units)}
-        units.update({n: _controller_spec(scenario, n).unit for n in row["controller"]})
-        out.append(CaseTrace(row["case"], row["plant"], row["controller"], tuple(result.trace_names), trace,
-                             config.window_bounds(), tuple(config.weights), config.objective, result.J, record.J,
-                             units))
-    return out
-
-
-# -- Pareto fronts ------------------------------------------------------------------
+# =========================================================================== Pareto fronts (bench output)
 
 def read_pareto(path):
     """bench/pareto.py's pareto.md (a file or its folder): (title, {adapter: [(threshold, mean t_c, mean J,
@@ -1204,7 +702,7 @@ class FigureInfo:
     path: pathlib.Path
 
 
-def default_pareto(run: Run):
+def default_pareto(run: StudyRun):
     """bench/pareto.py's output for a stationary study: RUN_DIR/pareto.md, else
     the repository's docs/studies/d_pareto (None when neither exists)."""
     local = run.run_dir / "pareto.md"
@@ -1216,13 +714,13 @@ def default_pareto(run: Run):
     return None
 
 
-def render_figures(run: Run, out_dir, rerun=True, pareto=None, say=None) -> list[FigureInfo]:
+def render_figures(run: StudyRun, out_dir, rerun=True, pareto=None, say=None) -> list[FigureInfo]:
     """Draws every figure this run supports into out_dir (PNG) and returns
     them in report order.  What cannot be drawn is added to run.notes.
 
     Parameters
     ----------
-    run : Run
+    run : codesign.rundir.StudyRun
     out_dir : path
     rerun : bool
         Rerun the confirmation and Table 16 episodes with traces (a few
@@ -1247,7 +745,7 @@ def render_figures(run: Run, out_dir, rerun=True, pareto=None, say=None) -> list
     def attempt(what, fn):
         try:
             return fn()
-        except FigureError as exc:
+        except (FigureError, ReplayError) as exc:
             run.notes.append(f"{what}: {exc}")
         except Exception as exc:  # a figure must not cost the report
             log.exception("%s failed", what)
@@ -1272,7 +770,7 @@ def render_figures(run: Run, out_dir, rerun=True, pareto=None, say=None) -> list
         attempt("response surfaces", outer)
     trace = None
     if rerun and run.can_rerun and scenario is not None and scenario.adapter is not None:
-        record = _inner_record(run) if scenario.design is not None else None
+        record = inner_record(run) if scenario.design is not None else None
         if record is not None:
             say(f"rerunning the {record.role} episode with a trace ({record.simulated_seconds:.0f} s simulated)")
         trace = attempt("inner-loop traces", lambda: trace_inner(run, record))
@@ -1313,7 +811,7 @@ def render_figures(run: Run, out_dir, rerun=True, pareto=None, say=None) -> list
             f"threshold (labels; eps_ES for extremum seeking, eps_R of eq 84 for RGP-C), from {pareto} "
             "(bench/pareto.py), not from this run.", "Fig 18, 22"))
     cases = None
-    generic = scenario is not None and getattr(scenario, "control", None) is not None
+    generic = scenario is not None and scenario.control.case != "bat_flight"
     if generic and (run.result or {}).get("table16"):
         run.notes.append("the time-series and flight-path figures are drawn for the BAT flight controller only")
     elif rerun and run.can_rerun and (run.result or {}).get("table16"):

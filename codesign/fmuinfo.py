@@ -5,12 +5,13 @@ capability flags, generation tool, and the parameters, inputs and outputs
 with start, min, max, unit, variability and causality.  FMI 3.0 array
 variables carry their dimensions.
 
-The FMU is opened and its variables read by :mod:`codesign.plant`
-(``_open_model_description``, ``VariableInfo``), the one reader the plant
-and the scenario checks use too; the schema is checked and its problems
-listed as warnings.  The capability flags are taken from the interface
-elements of that modelDescription.xml as written, because fmpy keeps only
-the FMI 2.0 spelling of some of them.  A broken file raises
+The FMU is opened and its variables read by :mod:`codesign.modeldesc`
+(:func:`~codesign.modeldesc.open_model_description`, one
+:class:`~codesign.modeldesc.VariableInfo` per variable), the one reader the
+plant and the scenario checks use too; the schema is checked and its
+problems listed as warnings.  The capability flags are taken from the
+interface elements of that modelDescription.xml as written, because fmpy
+keeps only the FMI 2.0 spelling of some of them.  A broken file raises
 :class:`~codesign.errors.FMUError` naming the file and the reason.
 """
 from __future__ import annotations
@@ -21,8 +22,10 @@ import math
 import pathlib
 from dataclasses import asdict, dataclass, field
 
+from .modeldesc import VariableInfo, open_model_description
+from .units import BASE, unit_table
 
-__all__ = ["FMUInfo", "FMUVariable", "read_fmu_info", "format_fmu_info", "PARAMETER_CAUSALITIES"]
+__all__ = ["FMUInfo", "read_fmu_info", "format_fmu_info", "variable_entry", "PARAMETER_CAUSALITIES"]
 
 log = logging.getLogger(__name__)
 
@@ -56,46 +59,6 @@ _KIND_NAMES = {"CoSimulation": "co-simulation", "ModelExchange": "model exchange
 
 
 @dataclass
-class FMUVariable:
-    """One declared variable.  ``start``, ``min`` and ``max`` are floats for
-    numeric scalars, the declared text otherwise (arrays, strings).
-    ``dimensions`` (FMI 3.0 arrays): one entry per dimension, an int for a
-    fixed size or the name of the structural parameter that holds it;
-    ``shape``: the sizes at the start values."""
-    name: str
-    value_reference: int
-    type: str
-    causality: str
-    variability: str
-    initial: str | None
-    start: float | str | None
-    min: float | str | None
-    max: float | str | None
-    unit: str | None
-    display_unit: str | None
-    description: str
-    dimensions: list = field(default_factory=list)
-    shape: list = field(default_factory=list)   # the array's size at the start values of its dimensions
-
-    @property
-    def is_array(self) -> bool:
-        return bool(self.dimensions)
-
-    @property
-    def display_name(self) -> str:
-        """``name``, or ``name[d1,d2]`` for an array."""
-        if not self.dimensions:
-            return self.name
-        return f"{self.name}[{','.join(str(d) for d in self.dimensions)}]"
-
-    @property
-    def settable(self) -> bool:
-        """A parameter the importer may set before initialisation (FMI 2.0 / 3.0)."""
-        return (self.causality in ("parameter", "structuralParameter") and self.variability in ("fixed", "tunable")
-                and self.initial in (None, "exact", "approx"))
-
-
-@dataclass
 class FMUInfo:
     path: str
     fmi_version: str
@@ -111,7 +74,7 @@ class FMUInfo:
     runs_here: bool        # a binary for this platform is present
     default_experiment: dict
     units: dict            # unit name -> SI base-unit exponents and factor/offset
-    variables: list
+    variables: list        # of VariableInfo, in declaration order
     warnings: list = field(default_factory=list)
 
     def of(self, *causalities) -> list:
@@ -129,7 +92,7 @@ class FMUInfo:
     def outputs(self) -> list:
         return self.of("output")
 
-    def variable(self, name) -> FMUVariable | None:
+    def variable(self, name) -> VariableInfo | None:
         for v in self.variables:
             if v.name == name:
                 return v
@@ -139,7 +102,7 @@ class FMUInfo:
         out = asdict(self)
         out.pop("variables")
         for key, group in (("parameters", self.parameters), ("inputs", self.inputs), ("outputs", self.outputs)):
-            out[key] = [asdict(v) for v in group]
+            out[key] = [variable_entry(v) for v in group]
         out["counts"] = {"variables": len(self.variables), "parameters": len(self.parameters),
                          "inputs": len(self.inputs), "outputs": len(self.outputs)}
         return out
@@ -159,7 +122,8 @@ def _json_safe(value):
     return value
 
 
-def _number(text):
+def _number_or_text(text):
+    """A number if the text is one, the text otherwise (None for none)."""
     if text is None or text == "":
         return None
     try:
@@ -195,18 +159,22 @@ def _capabilities(root, version):
     return kinds
 
 
-def _variable(info) -> FMUVariable:
-    """The plant's record (:class:`codesign.plant.VariableInfo`) of a variable as inspect shows it: numeric scalars
-    as numbers, the rest (arrays, strings) as written."""
+def variable_entry(info: VariableInfo) -> dict:
+    """One variable as `codesign inspect` lists it (its entry in --json):
+    start, min and max of a scalar as numbers where they are (a Boolean's
+    start as true or false), the rest (arrays, strings) as written;
+    ``shape`` the array's size at the start values of its dimensions."""
     dims = list(info.dimensions)
     start, lo, hi = info.declared_start, info.declared_min, info.declared_max
     if not dims and info.type not in ("String", "Binary", "Clock"):
-        start, lo, hi = _number(start), _number(lo), _number(hi)
+        start, lo, hi = _number_or_text(start), _number_or_text(lo), _number_or_text(hi)
         if info.type == "Boolean" and isinstance(start, str):
-            start = start in ("true", "1")
-    return FMUVariable(info.name, info.value_reference, info.type, info.causality, info.variability, info.initial,
-                       start, lo, hi, info.unit, info.display_unit, info.description, dims,
-                       list(info.shape) if dims and info.shape else [])
+            start = info.start
+    return {"name": info.name, "value_reference": info.value_reference, "type": info.type,
+            "causality": info.causality, "variability": info.variability, "initial": info.initial,
+            "start": start, "min": lo, "max": hi, "unit": info.unit, "display_unit": info.display_unit,
+            "description": info.description, "dimensions": dims,
+            "shape": list(info.shape) if dims and info.shape else []}
 
 
 def read_fmu_info(path) -> FMUInfo:
@@ -223,25 +191,18 @@ def read_fmu_info(path) -> FMUInfo:
     import fmpy
     from lxml import etree
 
-    from .plant import _binary_folders, _open_model_description, _variable_infos
-
     path = pathlib.Path(path)
-    model = _open_model_description(path, inspect=True)
+    model = open_model_description(path, inspect=True)
     md = model.md
-    binaries = _binary_folders(model.names)
+    binaries = model.binary_folders
     platforms = fmpy.supported_platforms(str(path))
-    variables = [_variable(info) for info in _variable_infos(md, path, strict=False)]
-    units = {}
-    for u in md.unitDefinitions:
-        b = u.baseUnit
-        exps = {} if b is None else {k: getattr(b, k) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                                     if getattr(b, k)}
-        units[u.name] = {"base": exps, "factor": 1.0 if b is None else b.factor,
-                         "offset": 0.0 if b is None else b.offset,
-                         "display_units": [d.name for d in u.displayUnits]}
+    variables = model.variables(strict=False)
+    units = {name: {"base": {k: e for k, e in zip(BASE, u.exponents) if e}, "factor": u.factor,
+                    "offset": u.offset, "display_units": [d[0] for d in u.display]}
+             for name, u in unit_table(md).items()}
     ex = md.defaultExperiment
-    experiment = {} if ex is None else {k: _number(getattr(ex, k)) for k in ("startTime", "stopTime", "tolerance",
-                                                                               "stepSize") if getattr(ex, k)}
+    experiment = {} if ex is None else {k: _number_or_text(getattr(ex, k))
+                                        for k in ("startTime", "stopTime", "tolerance", "stepSize") if getattr(ex, k)}
     root = etree.fromstring(model.xml)  # the interface elements as written (checked well-formed on opening)
     info = FMUInfo(str(path), md.fmiVersion, md.modelName or "", md.description or "", md.guid, md.generationTool,
                    md.generationDateAndTime, _capabilities(root, md.fmiVersion), platforms, binaries,
@@ -310,8 +271,9 @@ def format_fmu_info(info: FMUInfo) -> str:
             continue
         rows = []
         for v in variables:
-            cells = {"name": v.display_name, "type": v.type, "start": v.start, "min": v.min, "max": v.max,
-                     "unit": v.unit, "variability": v.variability,
+            shown = variable_entry(v)
+            cells = {"name": v.display_name, "type": v.type, "start": shown["start"], "min": shown["min"],
+                     "max": shown["max"], "unit": v.unit, "variability": v.variability,
                      "causality": v.causality + (f", initial {v.initial}" if v.initial else ""),
                      "description": v.description}
             rows.append([cells[h] for h in head])

@@ -26,139 +26,12 @@ reference now) that objectives may use.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
-import control
+from .expression import compile_expression
+from .sections import FirstOrderSection
+from .specs import ControlSpec, LoopSpec
 
-from .expression import Expression, compile_expression
-from .flight.parameters import ParameterSpec
-
-__all__ = ["LoopSpec", "ControlSpec", "GenericController", "LOOP_KINDS", "REFERENCES", "LOOP_FIELDS",
-           "ObjectiveSpec", "ExpressionObjective"]
-
-LOOP_KINDS = ("pid", "lead")
-REFERENCES = ("constant", "square", "sine")
-INF = math.inf
-
-#: short name in a loop table -> (full name pattern, default, min, max, unit kind, description, adaptable)
-#: unit kind: "y" the measured signal's unit, "gain" (u per y), "gain_i" (u per y s), "gain_d" (u s per y),
-#: "s" seconds, "u" the actuated input's unit
-LOOP_FIELDS = {
-    "sp": ("{}_sp", 0.0, -INF, INF, "y", "Set-point (the reference's mean)", True),
-    "amp": ("{}_amp", 0.0, -INF, INF, "y", "Reference amplitude (square and sine references)", True),
-    "period": ("{}_period", 10.0, 1e-6, INF, "s", "Reference period (square and sine references)", True),
-    "kp": ("kp_{}", 1.0, -INF, INF, "gain", "Proportional gain", True),
-    "ki": ("ki_{}", 0.0, -INF, INF, "gain_i", "Integral gain (PID)", True),
-    "kd": ("kd_{}", 0.0, -INF, INF, "gain_d", "Derivative gain", True),
-    "tau": ("tau_{}", 0.1, 1e-6, INF, "s", "Derivative / lead filter time constant (fixed during an episode)",
-            False),
-    "u0": ("u0_{}", 0.0, -INF, INF, "u", "Output bias", True),
-    "u_min": ("u_min_{}", -INF, -INF, INF, "u", "Output lower limit", True),
-    "u_max": ("u_max_{}", INF, -INF, INF, "u", "Output upper limit", True),
-}
-
-
-@dataclass(frozen=True)
-class LoopSpec:
-    """One SISO loop: the plant output it measures, the plant input it drives."""
-    name: str
-    kind: str
-    measure: str
-    actuate: str
-    reference: str = "constant"
-
-    def fields(self):
-        """The short parameter names this loop has."""
-        names = ["sp"]
-        if self.reference != "constant":
-            names += ["amp", "period"]
-        names += ["kp", "ki", "kd", "tau"] if self.kind == "pid" else ["kp", "kd", "tau"]
-        return names + ["u0", "u_min", "u_max"]
-
-    def parameter(self, short: str) -> str:
-        return LOOP_FIELDS[short][0].format(self.name)
-
-    @property
-    def signal(self) -> str:
-        return f"{self.name}_ref"
-
-
-@dataclass(frozen=True)
-class ControlSpec:
-    """The generic controller of a scenario (picklable).
-
-    loops : the SISO loops, in order
-    drives : (plant input, expression text) pairs: inputs set from
-        expressions of ``t`` and the controller parameters
-    """
-    loops: tuple
-    drives: tuple = ()
-
-    @property
-    def plant_inputs(self) -> tuple:
-        return tuple(lp.actuate for lp in self.loops) + tuple(name for name, _ in self.drives)
-
-    @property
-    def measured(self) -> tuple:
-        out = []
-        for lp in self.loops:
-            if lp.measure not in out:
-                out.append(lp.measure)
-        return tuple(out)
-
-    @property
-    def signals(self) -> tuple:
-        return tuple(lp.signal for lp in self.loops)
-
-    def parameter_specs(self, units=None) -> dict:
-        """name -> ParameterSpec.  ``units``: plant name -> (typed unit,
-        factor) of the measured and actuated signals, for the set-points'
-        typed units (their factor) and the gains' unit labels."""
-        units = units or {}
-        specs = {}
-        for lp in self.loops:
-            y_unit, y_factor = units.get(lp.measure, ("", 1.0))
-            u_unit, _ = units.get(lp.actuate, ("", 1.0))
-            y_si = units.get(lp.measure + "#internal", y_unit)
-            u_si = units.get(lp.actuate + "#internal", u_unit)
-            for short in lp.fields():
-                pattern, default, lo, hi, kind, text, _ = LOOP_FIELDS[short]
-                unit, factor = {"y": (y_unit, y_factor), "s": ("s", 1.0), "u": (u_unit, 1.0),
-                                "gain": (_ratio(u_si, y_si), 1.0), "gain_i": (_ratio(u_si, y_si + ".s"), 1.0),
-                                "gain_d": (_ratio(u_si + ".s", y_si), 1.0)}[kind]
-                name = pattern.format(lp.name)
-                specs[name] = ParameterSpec(name, default, lo, hi, unit,
-                                            f"{text} of loop {lp.name} ({lp.measure} -> {lp.actuate})", factor)
-        return specs
-
-    def adaptable(self) -> tuple:
-        return tuple(lp.parameter(s) for lp in self.loops for s in lp.fields() if LOOP_FIELDS[s][6])
-
-
-def _ratio(num, den):
-    num, den = num or "1", den or "1"
-    return num if den == "1" else f"({num})/({den})"
-
-
-class _Section:
-    """y_k = b0 e_k + b1 e_(k-1) - a1 y_(k-1): a first-order transfer function
-    discretised once by python-control (Tustin)."""
-
-    def __init__(self, num, den, dt):
-        d = control.sample_system(control.tf(num, den), dt, method="tustin")
-        n, m = list(d.num[0][0]), list(d.den[0][0])
-        n = [0.0] * (2 - len(n)) + n
-        self.b0, self.b1, self.a1 = n[0] / m[0], n[1] / m[0], m[1] / m[0]
-        self.e = self.y = 0.0
-
-    def reset(self):
-        self.e = self.y = 0.0
-
-    def __call__(self, e):
-        y = self.b0 * e + self.b1 * self.e - self.a1 * self.y
-        self.e, self.y = e, y
-        return y
-
+__all__ = ["GenericController"]
 
 class _Loop:
     def __init__(self, spec: LoopSpec, params: dict, dt: float, index: int):
@@ -168,9 +41,9 @@ class _Loop:
         if not tau > 0:
             raise ValueError(f"{spec.parameter('tau')} = {tau} must be positive")
         self.names = {short: spec.parameter(short) for short in spec.fields()}
-        self.derivative = _Section([1.0, 0.0], [tau, 1.0], dt)
-        self.integrator = _Section([1.0], [1.0, 0.0], dt) if spec.kind == "pid" else None
-        self.lowpass = _Section([1.0], [tau, 1.0], dt) if spec.kind == "lead" else None
+        self.derivative = FirstOrderSection([1.0, 0.0], [tau, 1.0], dt)
+        self.integrator = FirstOrderSection([1.0], [1.0, 0.0], dt) if spec.kind == "pid" else None
+        self.lowpass = FirstOrderSection([1.0], [tau, 1.0], dt) if spec.kind == "lead" else None
         self.wave = {"constant": 0, "square": 1, "sine": 2}[spec.reference]
         self.load(params)
         self.phase = 0.0
@@ -268,30 +141,3 @@ class GenericController:
             for expr in self.drives:
                 u.append(expr(*[t if n == "t" else p[n] for n in expr.names]))
         return u
-
-
-@dataclass(frozen=True)
-class ObjectiveSpec:
-    """An expression objective (picklable): ``aggregate(integrand)`` over the
-    evaluation window, to be minimised or maximised."""
-    text: str
-    aggregate: str
-    integrand: str
-    sense: str
-    names: tuple = field(default=())   # canonical names the integrand reads
-
-
-class ExpressionObjective:
-    """J_inst = the integrand; the index is its integral (rectangle rule) or
-    its mean over the evaluation window, like eqs 22 and 24."""
-
-    def __init__(self, spec: ObjectiveSpec):
-        known = set(spec.names)
-        self.spec = spec
-        self.expression: Expression = compile_expression(spec.integrand, lambda n: n if n in known else None)
-        self.MEASURED = self.expression.names
-        self.sense = spec.sense
-        self.integral = spec.aggregate == "integral"
-
-    def __call__(self, *values):
-        return self.expression.fn(*values)

@@ -16,7 +16,8 @@ import pathlib
 import time
 
 from . import __version__
-from .figures import FigureInfo, Run, load_run, render_figures
+from .figures import FigureInfo, render_figures
+from .rundir import StudyRun, load_run
 
 __all__ = ["write_report", "build_html", "REPORT_NAME"]
 
@@ -84,6 +85,7 @@ def write_report(run_dir, rerun=True, pareto=None, open_browser=False, say=None)
         Progress messages.
     """
     run = load_run(run_dir)
+    run.close()  # the report is drawn from what it read
     figures = render_figures(run, run.run_dir / "figures", rerun=rerun, pareto=pareto, say=say)
     if not rerun:
         run.notes.append("episodes were not rerun (--no-rerun): the inner-loop and time-series figures are left out")
@@ -132,10 +134,7 @@ def _table(head, rows, table_id=None, caption=None, left=1, row_classes=None):
 
 
 def _controller_unit(run, name):
-    from .flight.parameters import CONTROLLER_PARAMETERS
-
-    specs = getattr(run.scenario, "controller_specs", None) or CONTROLLER_PARAMETERS
-    spec = specs.get(name)
+    spec = run.scenario.controller_specs.get(name) if run.scenario is not None else None
     return spec.unit if spec is not None else ""
 
 
@@ -149,9 +148,11 @@ def _design_units(run):
 
 def _objective_name(run):
     result = run.result or {}
-    kind = (result.get("objective") or {}).get("kind") or (run.scenario.objective if run.scenario else "")
-    return {"quality_of_flight": "J = quality of flight (eq 22) in s; lower is better",
-            "power_factor": "J = mean power factor (eq 24), dimensionless; higher is better"}.get(kind, f"J ({kind})")
+    if run.scenario is not None:
+        return run.scenario.index_description()
+    objective = result.get("objective") or {}
+    better = {"min": "; lower is better", "max": "; higher is better"}.get(objective.get("sense"), "")
+    return f"J ({objective.get('kind', '?')}){better}"
 
 
 def _final_design(run):
@@ -174,10 +175,8 @@ def _final_design(run):
     inner = {}
     spec = run.scenario.adapter if run.scenario is not None else None
     if spec is not None:
-        from .figures import _controller_spec
-
         for n, lo, hi in zip(spec.names, spec.lower, spec.upper):
-            f = _controller_spec(run.scenario, n).factor
+            f = run.scenario.controller_specs[n].factor
             inner[n] = (lo / f, hi / f)
     for n, v in plant.items():
         lo, hi = ranges.get(n, (None, None))
@@ -281,7 +280,7 @@ def _facts(run):
     strat = result.get("strategy") or {}
     if run.scenario is not None:
         s = run.scenario
-        items.append(("flight mode", _e(s.mode)))
+        items.append(("setup", _e(s.case_title())))
         if s.outer is not None:
             items.append(("outer loop", f"{_e(s.outer.strategy)}, {s.outer.iterations} iterations of "
                                         f"{s.outer.batch_size}, seed {_e(s.outer.seed)}"))
@@ -314,7 +313,7 @@ def _facts(run):
     return "<dl class=\"facts\">" + "".join(f"<dt>{k}</dt><dd>{v}</dd>" for k, v in items) + "</dl>"
 
 
-def build_html(run: Run, figures: list[FigureInfo]) -> str:
+def build_html(run: StudyRun, figures: list[FigureInfo]) -> str:
     """The report as one HTML document (figures embedded)."""
     result = run.result or {}
     name = result.get("name") or (run.scenario.name if run.scenario is not None else run.run_dir.name)

@@ -27,14 +27,13 @@ reproduce in this model (docs/exports.md).
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from fractions import Fraction
 
 from .errors import CodesignError
 
 __all__ = ["Law", "LAWS", "FROUDE_LAWS", "LAW_SETS", "TIME_LAW", "SOURCES", "SimilarityError", "law_for", "scale_value", "check_scalable",
-           "froude_exponent", "parse_unit", "format_exponent", "laws_table"]
+           "froude_exponent", "format_exponent", "laws_table"]
 
 SOURCES = {
     "plant rule 1": "dissertation 2.4, plant rule 1: tether lengths scale with the model length (geometric "
@@ -226,9 +225,6 @@ def scale_value(kind: str, name: str, value: float, L: float, laws: str = "disse
 # -- dimensional analysis ------------------------------------------------------
 
 _FROUDE = {"m": Fraction(1), "s": Fraction(1, 2), "kg": Fraction(3), "rad": Fraction(0)}
-_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-_DERIVED = {"N": {"kg": 1, "m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3},
-            "Pa": {"kg": 1, "m": -1, "s": -2}, "Hz": {"s": -1}}
 
 
 def froude_exponent(base: dict) -> Fraction | None:
@@ -243,64 +239,6 @@ def froude_exponent(base: dict) -> Fraction | None:
             return None
         total += _FROUDE[unit] * power
     return total
-
-
-def parse_unit(text: str) -> dict:
-    """SI base-unit exponents of a unit string: ``"m/s2"``, ``"(m/s)/(rad/s)"``,
-    ``"N.m.s/rad"``, ``"1/rad^2"``, ``"kg/m3"``, ``"1"``.  Symbols: kg, m, s,
-    A, K, mol, cd, rad and N, J, W, Pa, Hz; a trailing integer or ``^n``
-    is an exponent; ``.`` or ``*`` multiply; ``/`` divides what follows.
-    Raises ValueError for anything else."""
-    tokens = re.findall(r"\s*([A-Za-z]+(?:\^?-?\d+)?|\d+|[()./*])", text)
-    if "".join(tokens) != re.sub(r"\s+", "", text):
-        raise ValueError(f"unit {text!r}: cannot parse")
-    pos = 0
-
-    def add(a, b, sign=1):
-        out = dict(a)
-        for k, v in b.items():
-            out[k] = out.get(k, 0) + sign * v
-        return {k: v for k, v in out.items() if v}
-
-    def factor():
-        nonlocal pos
-        if pos >= len(tokens):
-            raise ValueError(f"unit {text!r}: ends early")
-        tok = tokens[pos]
-        pos += 1
-        if tok == "(":
-            value = product()
-            if pos >= len(tokens) or tokens[pos] != ")":
-                raise ValueError(f"unit {text!r}: missing ')'")
-            pos += 1
-            return value
-        if tok.isdigit():
-            if tok != "1":
-                raise ValueError(f"unit {text!r}: a number other than 1")
-            return {}
-        m = re.fullmatch(r"([A-Za-z]+?)(\^?(-?\d+))?", tok)
-        symbol, power = m.group(1), int(m.group(3)) if m.group(3) else 1
-        if symbol in _BASE:
-            base = {symbol: 1}
-        elif symbol in _DERIVED:
-            base = _DERIVED[symbol]
-        else:
-            raise ValueError(f"unit {text!r}: unknown symbol {symbol!r}")
-        return {k: v * power for k, v in base.items()}
-
-    def product():
-        nonlocal pos
-        value = factor()
-        while pos < len(tokens) and tokens[pos] in ".*/":
-            op = tokens[pos]
-            pos += 1
-            value = add(value, factor(), -1 if op == "/" else 1)
-        return value
-
-    result = product()
-    if pos != len(tokens):
-        raise ValueError(f"unit {text!r}: unexpected {tokens[pos]!r}")
-    return result
 
 
 def format_exponent(exponent: Fraction) -> str:

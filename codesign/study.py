@@ -14,12 +14,14 @@ Data flow: scenario -> study -> episodes -> store -> result.json.  A
 stopped study resumes from its store: finished episodes are never rerun,
 and the strategy is rebuilt by replaying the stored results with the same
 per-iteration random streams, so it reaches the decisions an uninterrupted
-run would have reached.
+run would have reached.  The run directory is written and read back by
+codesign.rundir; codesign.replay rebuilds a finished study's decisions and
+reruns its episodes for the figures with the same public pieces
+(:func:`episode_config`, :func:`outer_strategy`, :func:`tell_results`,
+:func:`update_strategy`, :func:`comparison_cases`).
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import math
 import pathlib
@@ -29,16 +31,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import __version__
-from .episode import episode_outcome, run_episode_on
+from .episode import episode_outcome, make_objective, run_episode_on
 from .errors import CodesignError
-from .scenario import Scenario, load_scenario
+from .rundir import create_run, load_run, write_result
+from .scenario import Scenario
 from .store import EpisodeRecord, Store
 
-__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "RESULT_NAME"]
+__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config",
+           "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
+           "format_result"]
 
 log = logging.getLogger(__name__)
-
-RESULT_NAME = "result.json"
 
 
 class StudyError(CodesignError, RuntimeError):
@@ -53,14 +56,6 @@ class StudyResult:
     path: pathlib.Path
 
 
-def file_sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
     """Creates the run directory's store for a new study of ``scenario``."""
     if scenario.outer is None or scenario.design is None:
@@ -68,70 +63,63 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
                          "(docs/scenarios.md); `codesign episode` runs a single episode")
     if seed is not None:
         scenario.outer.seed = int(seed)
-    store = Store(run_dir, create=True)
-    source = pathlib.Path(scenario.source)
-    fmu = scenario.fmu if scenario.fmu.startswith("bundled:") else str(pathlib.Path(scenario.fmu).resolve())
-    # absolute paths: a resume may run from another directory
-    store.set_meta(scenario_text=scenario.text, scenario_source=str(source.resolve()) if source.is_file() else
-                   scenario.source, overrides=scenario.overrides, fmu=fmu,
-                   fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
-                   codesign_version=__version__, started=time.time())
-    return store
+    return create_run(scenario, run_dir)
 
 
 def resume_study(run_dir):
     """Opens a stopped study: (store, scenario as it was run)."""
-    store = Store(run_dir)
-    overrides = store.meta("overrides", {})
-    fmu = store.meta("fmu")
-    scenario = load_scenario(store.meta("scenario_source"), mode=overrides.get("mode"),
-                             assignments=overrides.get("assignments", ()), text=store.meta("scenario_text"),
-                             fmu=None if fmu.startswith("bundled:") else fmu)
-    scenario.fmu = fmu
-    scenario.outer.seed = store.meta("seed")
-    digest = file_sha256(scenario.fmu_path())
-    if digest != store.meta("fmu_sha256"):
-        raise StudyError(f"{run_dir}: the FMU {scenario.fmu_path()} has changed since the study started "
-                         f"(sha256 {digest[:12]} now, {store.meta('fmu_sha256')[:12]} then); its stored episodes "
-                         "would not be comparable with new ones: start a new study instead")
-    return store, scenario
+    run = load_run(run_dir)
+    try:
+        if run.scenario is None:
+            raise run.scenario_error
+        if run.fmu_path is None:
+            raise StudyError(f"{run_dir}: {run.fmu_problem}; its stored episodes would not be comparable with new "
+                             "ones: start a new study instead")
+    except BaseException:
+        run.close()
+        raise
+    return run.store, run.scenario
 
 
 # -- episodes -------------------------------------------------------------
+
+def episode_config(scenario, point, seed, controller_override=None, adaptive=True):
+    """The episode a study runs at design ``point`` (SI): the scenario's
+    episode with the point's plant and controller values, then
+    ``controller_override``; adaptive with the adapter's ``seed``, or
+    (``adaptive=False``) at fixed parameters for as long as an adaptive
+    episode's warm-up and evaluation window (the Table 16 comparison)."""
+    config = scenario.episode_config()
+    config.trace_every = 0
+    plant, controller = scenario.design.split(point)
+    config.plant.update(plant)
+    config.controller.update(controller)
+    if controller_override:
+        config.controller.update(controller_override)
+    if config.adapter is not None:
+        if adaptive:
+            if "seed" in _adapter_settings(config.adapter.kind):
+                config.adapter = replace(config.adapter, settings={**config.adapter.settings, "seed": seed})
+        else:
+            # fixed-parameter episode of the same length as an adaptive one's evaluation: warm-up, then
+            # the evaluation window (eq 51)
+            spec = config.adapter
+            config.adapter = None
+            config.duration = spec.warmup + spec.eval_seconds
+            config.window = (spec.warmup, config.duration)
+    return config
+
 
 def _episode_task(fmu_path, item):
     return run_episode_on(fmu_path, item)
 
 
 class _Episodes:
-    """Builds the episode configurations of a study and runs them on the
-    executor, storing each result as it ends."""
+    """Runs a study's episodes on the executor, storing each result as it ends."""
 
     def __init__(self, scenario, store, executor, progress):
-        self.scenario, self.store, self.executor, self.progress = scenario, store, executor, progress
+        self.store, self.executor, self.progress = store, executor, progress
         self.fmu = str(scenario.fmu_path())
-
-    def config(self, point, seed, controller_override=None, adaptive=True):
-        s = self.scenario
-        config = s.episode_config()
-        config.trace_every = 0
-        plant, controller = s.design.split(point)
-        config.plant.update(plant)
-        config.controller.update(controller)
-        if controller_override:
-            config.controller.update(controller_override)
-        if config.adapter is not None:
-            if adaptive:
-                if "seed" in _adapter_settings(config.adapter.kind):
-                    config.adapter = replace(config.adapter, settings={**config.adapter.settings, "seed": seed})
-            else:
-                # fixed-parameter episode of the same length as an adaptive one's evaluation: warm-up, then
-                # the evaluation window (eq 51)
-                spec = config.adapter
-                config.adapter = None
-                config.duration = spec.warmup + spec.eval_seconds
-                config.window = (spec.warmup, config.duration)
-        return config
 
     def run(self, role, iteration, jobs):
         """jobs: list of (slot, point, seed, config).  Returns {slot: EpisodeRecord}."""
@@ -171,13 +159,11 @@ def _episode_seed(seed, iteration, slot):
 def run_study(store: Store, scenario: Scenario, executor, progress=None) -> StudyResult:
     """Runs (or continues) the study in ``store`` to its end and writes
     result.json.  ``progress``: a codesign.progress.Progress (or None)."""
-    from .outer import CandidateSet, make_strategy
     from .progress import Progress
 
     progress = progress or Progress(enabled=False)
-    outer, space = scenario.outer, scenario.design
-    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
-    strategy = make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
+    outer = scenario.outer
+    strategy = outer_strategy(scenario)
     episodes = _Episodes(scenario, store, executor, progress)
     wall_start = time.perf_counter()
     wall_before = store.meta("wall_seconds", 0.0)  # of earlier runs of this study (resume)
@@ -188,7 +174,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     for iteration in range(outer.iterations):
         points = store.batch(iteration)
         if points is None:
-            points = strategy.propose(outer.batch_size, np.random.default_rng([outer.seed, iteration, 0])).tolist()
+            points = propose_batch(strategy, scenario, iteration)
             if not points:
                 reason = (f"iteration {iteration + 1}: every design left in the reduced space has run "
                           "(outer.settings.repeat_designs = true runs them again)")
@@ -196,7 +182,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
                 break
             store.save_batch(iteration, points)
         done = {r.slot: r for r in store.episodes("batch", iteration)}
-        jobs = [(slot, p, seed, episodes.config(p, seed)) for slot, p in enumerate(points)
+        jobs = [(slot, p, seed, episode_config(scenario, p, seed)) for slot, p in enumerate(points)
                 if slot not in done for seed in [_episode_seed(outer.seed, iteration, slot)]]
         done.update(episodes.run("batch", iteration, jobs))
         results = [done[slot] for slot in range(len(points))]
@@ -207,7 +193,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
                                          f"failed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''}); "
                                          "the design space or the controller is probably wrong for this plant")
             break
-        summary = strategy.update(np.random.default_rng([outer.seed, iteration, 1]))
+        summary = update_strategy(strategy, scenario, iteration)
         row = _iteration_row(scenario, iteration, summary, store, ok, failed)
         stored = {s["iteration"]: s for s in store.iterations()}
         if iteration + 1 in stored and stored[iteration + 1]["best_design"] != row["best_design"]:
@@ -232,13 +218,33 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     store.set_meta(wall_seconds=wall_before + wall)
     result = _result(scenario, store, status, reason, rows, final, wall_before + wall, wall)
     status, reason = result["status"], result["reason"]
-    path = store.run_dir / "result.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+    path = write_result(store.run_dir, result)
     store.set_meta(status=status, reason=reason)
     progress.finish()
     return StudyResult(status, reason, result, path)
+
+
+def outer_strategy(scenario):
+    """The scenario's outer strategy over its candidate set, before its first iteration."""
+    from .outer import CandidateSet, make_strategy
+
+    outer, space = scenario.outer, scenario.design
+    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
+    return make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
+
+
+# Each iteration draws from its own random streams, [seed, iteration, 0] to propose and [seed, iteration, 1]
+# to update: a resumed study and a replay reach the decisions of an uninterrupted run.
+
+def propose_batch(strategy, scenario, iteration) -> list:
+    """The batch of designs (SI) the strategy proposes for ``iteration`` (0-based)."""
+    outer = scenario.outer
+    return strategy.propose(outer.batch_size, np.random.default_rng([outer.seed, iteration, 0])).tolist()
+
+
+def update_strategy(strategy, scenario, iteration):
+    """The strategy's update after ``iteration``'s results (0-based): its IterationSummary."""
+    return strategy.update(np.random.default_rng([scenario.outer.seed, iteration, 1]))
 
 
 def tell_results(strategy, scenario, records):
@@ -268,7 +274,7 @@ def _noise_variances(scenario, records):
     variances = [r.optimum_variance for r in records]
     if any(v is None or not math.isfinite(v) for v in variances):
         return None
-    integral = scenario.episode_config().make_objective().integral
+    integral = make_objective(scenario.episode_config()).integral
     scale = spec.eval_seconds ** 2 if integral else 1.0
     return np.array(variances) * scale
 
@@ -312,21 +318,13 @@ def _finish(scenario, store, episodes, strategy, summary, rows):
     seed = _episode_seed(outer.seed, -1, 0)
     if ("confirm", 0) not in stored:
         stored.update({("confirm", s): r for s, r in episodes.run(
-            "confirm", -1, [(0, best, seed, episodes.config(best, seed))]).items()})
+            "confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))]).items()})
     confirm = stored[("confirm", 0)]
     final["confirm"] = confirm
     if not confirm.ok or not outer.compare:
         return final
-    adapted = dict(confirm.controller)
-    nominal_point = _nominal_point(scenario)
-    nominal_controller = ({n: v for n, v in zip(scenario.adapter.names, scenario.adapter.initial)}
-                          if scenario.adapter else {})
-    cases = [("optimal system", best, adapted), ("optimal plant, nominal controller", best, nominal_controller),
-             ("nominal plant, optimal controller", nominal_point, adapted),
-             ("nominal system", nominal_point, nominal_controller)]
-    if scenario.adapter is None:  # controller design variables are part of the point: mix them explicitly
-        cases = _mix_fixed_controller_cases(scenario, best, nominal_point)
-    jobs = [(slot, point, None, episodes.config(point, None, controller, adaptive=False))
+    cases = comparison_cases(scenario, best, confirm.controller)
+    jobs = [(slot, point, None, episode_config(scenario, point, None, controller, adaptive=False))
             for slot, (_, point, controller) in enumerate(cases) if ("compare", slot) not in stored]
     stored.update({("compare", s): r for s, r in episodes.run("compare", -1, jobs).items()})
     final["compare"] = [(label, point, controller, stored[("compare", slot)])
@@ -334,10 +332,26 @@ def _finish(scenario, store, episodes, strategy, summary, rows):
     return final
 
 
+def comparison_cases(scenario, best, adapted) -> list:
+    """The Table 16 comparison: (label, design point, controller values)
+    of the optimal system (``best`` with the ``adapted`` controller of its
+    confirmation episode), the optimal plant with the nominal controller,
+    the nominal plant with the optimal controller and the nominal system,
+    each flown at fixed parameters."""
+    nominal_point = _nominal_point(scenario)
+    if scenario.adapter is None:  # controller design variables are part of the point: mix them explicitly
+        return _mix_fixed_controller_cases(scenario, best, nominal_point)
+    adapted = dict(adapted)
+    nominal_controller = {n: v for n, v in zip(scenario.adapter.names, scenario.adapter.initial)}
+    return [("optimal system", best, adapted), ("optimal plant, nominal controller", best, nominal_controller),
+            ("nominal plant, optimal controller", nominal_point, adapted),
+            ("nominal system", nominal_point, nominal_controller)]
+
+
 def _nominal_point(scenario):
     """The design variables at the scenario's nominal values: its plant
     parameters (else the FMU's start values) and controller values."""
-    from .plant import read_variables
+    from .modeldesc import read_variables
 
     variables = read_variables(scenario.fmu_path())
     point = []
@@ -408,17 +422,6 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
                                          {"duration": scenario.duration, "window": list(scenario.window)})
     out["best"] = best
     return out
-
-
-def _finite(value):
-    """JSON has no inf or NaN: they become null (an unbounded or unknown figure)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
 
 
 def _typed_plant(scenario, plant):

@@ -75,10 +75,11 @@ def write_csv(path, rows):
     names = list(rows[0][0])
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(names + ["status", "J", "power_factor_mean", "simulated_seconds", "reason"])
+        means = list(dict.fromkeys(k for _, r in rows for k in r.means))  # the case's window means
+        w.writerow(names + ["status", "J", *means, "simulated_seconds", "reason"])
         for point, r in rows:
             w.writerow([point[n] for n in names] + [r.status, "" if r.J is None else r.J,
-                                                    "" if r.power_factor_mean is None else r.power_factor_mean,
+                                                    *["" if r.means.get(k) is None else r.means[k] for k in means],
                                                     r.simulated_seconds, r.reason])
 
 

@@ -24,12 +24,18 @@ imports fmpy.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
-__all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "DEG"]
+__all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "internal_unit", "parse_unit", "DEG", "BASE",
+           "DERIVED"]
 
 DEG = math.pi / 180.0
+#: The SI base units, in the order of FMI's BaseUnit exponents (and of every exponent tuple here).
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+#: Derived SI units :func:`parse_unit` knows, as base-unit exponents.
+DERIVED = {"N": {"kg": 1, "m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3},
+           "Pa": {"kg": 1, "m": -1, "s": -2}, "Hz": {"s": -1}}
 ANGLE = (0, 0, 0, 0, 0, 0, 0, 1)
 
 
@@ -168,3 +174,75 @@ def typed_unit(table: dict, fmu_unit: str | None, requested: str | None = None,
     if abs(scale - 1.0) < 1e-15 and abs(shift) < 1e-15:
         scale, shift = 1.0, 0.0
     return TypedUnit(requested, factor, offset, scale, shift, fmu_unit)
+
+
+def internal_unit(unit: TypedUnit, table: dict) -> str:
+    """The unit of the internal value of a variable typed in ``unit``
+    (a :class:`TypedUnit` of :func:`typed_unit` over the FMU's ``table``):
+    the typed unit itself when it converts by factor 1, offset or not (the
+    internal value q = t keeps a typed offset: 25 typed in degC is 25 degC
+    inside), else the SI unit of the FMU's unit (an FMU unit the table
+    does not define converts by factor 1 except rad typed in deg, whose
+    internal value is in rad)."""
+    if unit.factor == 1.0:
+        return unit.name
+    fmu = table.get(unit.fmu_unit)
+    return si_name(fmu.exponents) if fmu is not None else unit.fmu_unit
+
+
+def parse_unit(text: str) -> dict:
+    """SI base-unit exponents of a unit string: ``"m/s2"``, ``"(m/s)/(rad/s)"``,
+    ``"N.m.s/rad"``, ``"1/rad^2"``, ``"kg/m3"``, ``"1"``.  Symbols: kg, m, s,
+    A, K, mol, cd, rad and N, J, W, Pa, Hz; a trailing integer or ``^n``
+    is an exponent; ``.`` or ``*`` multiply; ``/`` divides what follows.
+    Raises ValueError for anything else."""
+    tokens = re.findall(r"\s*([A-Za-z]+(?:\^?-?\d+)?|\d+|[()./*])", text)
+    if "".join(tokens) != re.sub(r"\s+", "", text):
+        raise ValueError(f"unit {text!r}: cannot parse")
+    pos = 0
+
+    def add(a, b, sign=1):
+        out = dict(a)
+        for k, v in b.items():
+            out[k] = out.get(k, 0) + sign * v
+        return {k: v for k, v in out.items() if v}
+
+    def factor():
+        nonlocal pos
+        if pos >= len(tokens):
+            raise ValueError(f"unit {text!r}: ends early")
+        tok = tokens[pos]
+        pos += 1
+        if tok == "(":
+            value = product()
+            if pos >= len(tokens) or tokens[pos] != ")":
+                raise ValueError(f"unit {text!r}: missing ')'")
+            pos += 1
+            return value
+        if tok.isdigit():
+            if tok != "1":
+                raise ValueError(f"unit {text!r}: a number other than 1")
+            return {}
+        m = re.fullmatch(r"([A-Za-z]+?)(\^?(-?\d+))?", tok)
+        symbol, power = m.group(1), int(m.group(3)) if m.group(3) else 1
+        if symbol in BASE:
+            base = {symbol: 1}
+        elif symbol in DERIVED:
+            base = DERIVED[symbol]
+        else:
+            raise ValueError(f"unit {text!r}: unknown symbol {symbol!r}")
+        return {k: v * power for k, v in base.items()}
+
+    def product():
+        nonlocal pos
+        value = factor()
+        while pos < len(tokens) and tokens[pos] in ".*/":
+            op = tokens[pos]
+            pos += 1
+            value = add(value, factor(), -1 if op == "/" else 1)
+        return value
+
+    result = product()
+    if pos != len(tokens):
+        raise ValueError(f"unit {text!r}: unexpected {tokens[pos]!r}")
+    return result

@@ -41,13 +41,13 @@ def test_stationary_flight_with_the_perturbation_stays_bounded_for_120_s():
 def test_square_wave_crosswind_at_a_good_point_beats_1_2_in_a_short_run():
     result, _ = episode(SCENARIOS / "squarewave.toml", "a_sq=25", "T_sq=5", "duration=60", "window_start=20")
     assert result.ok and result.J > 1.2
-    assert result.J == pytest.approx(result.power_factor_mean)
+    assert result.J == pytest.approx(result.means["power_factor_mean"])
 
 
 def test_an_unstable_corner_is_a_reported_failure_not_a_crash_or_nan(tmp_path):
     corner = ["x_cm=0.42", "net_buoyancy=0.05", "a_sq=25", "T_sq=15"]
     result, _ = episode(SCENARIOS / "squarewave.toml", *corner)
-    assert result.status == "failed" and result.J is None and result.power_factor_mean is None
+    assert result.status == "failed" and result.J is None and result.means.get("power_factor_mean") is None
     assert "twist" in result.reason and 0 < result.failure_time < 90
     proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", str(SCENARIOS / "squarewave.toml"),
                            *sum((["--set", c] for c in corner), []), "--out", str(tmp_path)],

@@ -327,7 +327,7 @@ v_x_base = 0.5
 def made_up_run(tmp_path):
     """A run directory with a made-up result (no episode is run)."""
     from codesign.store import Store
-    from codesign.study import file_sha256
+    from codesign.rundir import file_sha256
 
     run = tmp_path / "made_up"
     store = Store(run, create=True)
@@ -397,7 +397,8 @@ def test_a_parameter_without_a_law_is_an_error_only_with_scale(made_up_run, monk
 def test_every_parameter_has_a_law_agreeing_with_froude_except_the_stated_rules():
     from codesign.flight.parameters import CONTROLLER_PARAMETERS, OBJECTIVE_PARAMETERS, PERTURBATION_PARAMETERS
     from codesign.fmuinfo import read_fmu_info
-    from codesign.similarity import FROUDE_LAWS, LAWS, froude_exponent, parse_unit
+    from codesign.similarity import FROUDE_LAWS, LAWS, froude_exponent
+    from codesign.units import parse_unit
 
     info = read_fmu_info(build_fmu("bat"))
     assert set(LAWS["plant"]) == {v.name for v in info.parameters if v.settable}
@@ -437,7 +438,7 @@ def test_froude_laws_fly_the_lab_trajectory_at_scale(quick_run, tmp_path):
     config.dt, config.duration, config.window = times["dt"], times["duration"], tuple(times["window"])
     config.plant.update(data["plant"])
     config.controller.update(data["controller"])
-    config.perturbation.update(data["flow"])
+    config.control.perturbation.update(data["flow"])
     outcome = run_episode_on(result["fmu"], config)
     assert outcome.ok, outcome.reason
     assert outcome.J == pytest.approx(2 * result["best"]["objective"], rel=1e-5)
@@ -498,7 +499,7 @@ def vendor_run(osc_fmu, tmp_path_factory):
 def made_up_vendor_run(tmp_path, text, fmu, best):
     """A run directory of a vendor scenario with a made-up result (no episode is run)."""
     from codesign.store import Store
-    from codesign.study import file_sha256
+    from codesign.rundir import file_sha256
 
     source = tmp_path / "vendor_made_up.toml"
     source.write_text(text)
@@ -518,7 +519,7 @@ def _episode_by_fmu_names(scenario, fmu, plant, controller=None, episode=None):
     to values in the FMU's units (what an importer of the export sets): each
     value is what the FMU receives."""
     from codesign.episode import run_episode_on
-    from codesign.plant import describe_fmu
+    from codesign.modeldesc import describe_fmu
 
     desc = describe_fmu(fmu)
     config = scenario.episode_config()

@@ -1,15 +1,18 @@
 """`codesign inspect` (codesign/fmuinfo.py) and the plant (codesign/plant.py)
-read an FMU through one reader, plant.py's: every variable inspect lists is
-the plant's VariableInfo, and a broken file is the same error both ways."""
+read an FMU through one reader, codesign/modeldesc.py: every variable
+inspect lists is the plant's VariableInfo, and a broken file is the same
+error both ways."""
 import json
 import re
 import sys
+from types import SimpleNamespace
 
 import pytest
 
 from codesign.errors import FMUError
-from codesign.fmuinfo import PARAMETER_CAUSALITIES, format_fmu_info, read_fmu_info
-from codesign.plant import FMUPlant, describe_fmu, read_variables
+from codesign.fmuinfo import PARAMETER_CAUSALITIES, format_fmu_info, read_fmu_info, variable_entry
+from codesign.modeldesc import describe_fmu, read_variables
+from codesign.plant import FMUPlant
 
 from conftest import REPO, zip_files
 
@@ -82,12 +85,13 @@ def test_inspect_lists_exactly_the_plants_variables(fmu):
     variables = read_variables(fmu)
     assert describe_fmu(fmu).variables == variables
     assert [v.name for v in info.variables] == list(variables)
-    for v in info.variables:
-        p = variables[v.name]
+    assert info.variables == list(variables.values())  # one record of a variable, inspect's and the plant's
+    for p in info.variables:
+        v = SimpleNamespace(**variable_entry(p))  # the variable as inspect shows it
         assert (v.value_reference, v.type, v.causality, v.variability, v.initial) == \
             (p.value_reference, p.type, p.causality, p.variability, p.initial), v.name
         assert (v.unit, v.display_unit, v.description) == (p.unit, p.display_unit, p.description), v.name
-        assert v.dimensions == list(p.dimensions) and v.is_array == bool(p.shape), v.name
+        assert v.dimensions == list(p.dimensions) and p.is_array == bool(p.shape), v.name
         assert v.shape == (list(p.shape) if p.dimensions else []), v.name
         if p.shape:  # an array: inspect shows the start as written, the plant has the numbers
             assert p.start is None
@@ -160,6 +164,40 @@ def test_a_declared_types_range_and_unit_hold_for_its_variables(tmp_path):
     m, small = variables["m"], variables["m_small"]
     assert (m.min, m.max, m.unit) == (0.0, 1000.0, "kg")
     assert (small.min, small.max, small.unit) == (0.0, 2.0, "kg")
+
+
+BOOLEANS_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Flags" guid="{0}">
+  <CoSimulation modelIdentifier="Flags"/>
+  <ModelVariables>
+    <ScalarVariable name="on" valueReference="0" causality="parameter" variability="fixed"><Boolean start="true"/>
+      </ScalarVariable>
+    <ScalarVariable name="one" valueReference="1" causality="parameter" variability="fixed"><Boolean start="1"/>
+      </ScalarVariable>
+    <ScalarVariable name="off" valueReference="2" causality="parameter" variability="tunable"><Boolean start="false"/>
+      </ScalarVariable>
+    <ScalarVariable name="unset" valueReference="3" causality="parameter" variability="fixed"><Boolean/>
+      </ScalarVariable>
+    <ScalarVariable name="label" valueReference="4" causality="parameter" variability="fixed"><String start="hi"/>
+      </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>
+"""
+
+
+def test_a_booleans_start_is_true_or_false_and_inspect_shows_it_as_written(tmp_path):
+    """The one record of a variable carries a Boolean's start (the exports
+    write it); `codesign inspect` shows every start as written, a number
+    where the text is one."""
+    path = zip_files(tmp_path / "flags.fmu", {"modelDescription.xml": BOOLEANS_XML})
+    variables = read_variables(path)
+    assert [variables[n].start for n in ("on", "one", "off", "unset")] == [True, True, False, None]
+    assert variables["label"].start is None and variables["label"].declared_start == "hi"
+    info = read_fmu_info(path)
+    assert [v.name for v in info.parameters if v.settable] == ["on", "one", "off", "unset", "label"]
+    shown = {v["name"]: v["start"] for v in json.loads(info.to_json())["parameters"]}
+    assert shown == {"on": True, "one": 1.0, "off": False, "unset": None, "label": "hi"}
 
 
 BROKEN = {

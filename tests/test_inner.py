@@ -12,7 +12,8 @@ from filterpy.kalman import KalmanFilter
 
 from codesign.inner import (Adapter, EntropyDoE, ExtremumSeeking, RGPAdapter, RGPCFilter, STRATEGIES,
                             fit_hyperparameters, make_adapter, optimum_moments_independent, optimum_moments_mc,
-                            regular_grid, se_kernel)
+                            regular_grid)
+from codesign.kernels import se_kernel
 
 
 def ar1_noise(rng, n, var, psi):
@@ -53,10 +54,10 @@ def test_fast_update_equals_filterpy_update(white_noise):
     ell, sf2, sn2, tau, dt, m = np.array([0.3, 0.4]), 1.5, 0.05, 0.8, 0.05, 0.7
     filt = RGPCFilter(X, ell, sf2, sn2, tau, dt, prior_mean=m, white_noise=white_noise)
     filt.reset()
-    K = se_kernel(X, X, ell, sf2) + filt.jitter_used * np.eye(len(X))
+    K = se_kernel(X, X, length_scale=ell, signal_var=sf2) + filt.jitter_used * np.eye(len(X))
     kf = KalmanFilter(dim_x=len(X), dim_z=1)
     kf.x = np.full((len(X), 1), m)
-    kf.P = se_kernel(X, X, ell, sf2)
+    kf.P = se_kernel(X, X, length_scale=ell, signal_var=sf2)
     kf.Q = np.zeros_like(kf.P)
     rng = np.random.default_rng(3)
     psi = math.exp(-dt / tau)
@@ -65,7 +66,7 @@ def test_fast_update_equals_filterpy_update(white_noise):
         t = k * dt
         u = np.array([0.5 + 0.45 * math.sin(0.05 * k), 0.5 + 0.45 * math.cos(0.031 * k)])
         y = float(np.sin(3 * u[0]) * u[1] + 0.3 * rng.standard_normal())
-        kx = se_kernel(X, u[None, :], ell, sf2)[:, 0]
+        kx = se_kernel(X, u[None, :], length_scale=ell, signal_var=sf2)[:, 0]
         J = np.linalg.solve(K, kx)                          # eq 63
         B = max(sf2 - J @ kx, 0.0)
         if white_noise or prev is None:
@@ -105,7 +106,9 @@ def test_update_scalar_equals_filterpy_on_random_covariance():
     np.testing.assert_allclose(filt.kf.x, kf.x, rtol=0, atol=1e-10)
     np.testing.assert_allclose(filt.kf.P, kf.P, rtol=0, atol=1e-10)
     np.testing.assert_allclose(filt.kf.K, kf.K, rtol=0, atol=1e-10)
-    assert np.array_equal(filt.kf.P, filt.kf.P.T)  # the rank-one correction is exactly symmetric
+    # symmetric to rounding: -w_i w_j == -w_j w_i, but OpenBLAS's dger kernels (FMA, chosen per CPU) may round
+    # the two halves differently, so exact symmetry is restored by symmetrize_every (below)
+    assert np.abs(filt.kf.P - filt.kf.P.T).max() <= 1e-14 * np.abs(filt.kf.P).max()
     # a P set from outside with rounding asymmetry is symmetrised every symmetrize_every updates
     filt = RGPCFilter(regular_grid(s, 1), symmetrize_every=5)
     filt.reset()
@@ -113,6 +116,61 @@ def test_update_scalar_equals_filterpy_on_random_covariance():
     for _ in range(5):
         filt.update_scalar(1.0, rng.standard_normal(s), 1.0)
     assert np.array_equal(filt.kf.P, filt.kf.P.T)
+
+
+@pytest.mark.parametrize("white_noise", [True, False], ids=["RGP", "RGP-C"])
+def test_rank_one_update_agrees_with_filterpys_own_predict_and_update(white_noise):
+    """kalman_update = "filterpy" (filterpy's KalmanFilter.predict and
+    update, the reference form) and the default rank-one update give the
+    same posterior over a realistic run: a 7 x 7 basis, a query point
+    moving slowly through the space at 40 Hz, AR(1) noise (psi = 0.97)."""
+    X = regular_grid(7, 2)
+    dt, psi, noise_var = 0.025, 0.97, 0.02
+    tau = -dt / math.log(psi)
+    filters = {form: RGPCFilter(X, [0.25, 0.3], 1.2, noise_var, tau, dt, prior_mean=1.0, white_noise=white_noise,
+                                kalman_update=form) for form in ("rank_one", "filterpy")}
+    for filt in filters.values():
+        filt.reset()
+    noise = ar1_noise(np.random.default_rng(5), 800, noise_var, psi)
+    for k in range(800):
+        t = k * dt
+        u = np.array([0.5 + 0.45 * math.sin(0.2 * t), 0.5 + 0.45 * math.sin(0.13 * t + 1.0)])
+        y = 1.0 + math.sin(3.0 * u[0]) * math.cos(2.0 * u[1]) + noise[k]
+        for filt in filters.values():
+            filt.update(u, y, t)
+    fast, ref = filters["rank_one"], filters["filterpy"]
+    assert fast.n_updates == ref.n_updates == 800 and fast.psi == ref.psi
+    np.testing.assert_allclose(fast.kf.x, ref.kf.x, rtol=0, atol=1e-10)  # measured: 4e-12
+    np.testing.assert_allclose(fast.kf.P, ref.kf.P, rtol=0, atol=1e-10)  # measured: 2e-13
+    for name in ("H", "R", "z", "y", "S", "K"):  # the last step's measurement model and gain, as filterpy left them
+        np.testing.assert_allclose(getattr(fast.kf, name), getattr(ref.kf, name), rtol=1e-9, atol=1e-12)
+    assert np.trace(ref.kf.P) < 0.5 * np.trace(se_kernel(X, X, length_scale=[0.25, 0.3], signal_var=1.2))
+    # filterpy's own update ran: its prior and posterior copies and its likelihood of the last measurement
+    assert ref.kf.x_post is not None and ref.kf.P_prior is not None and fast.kf.x_post is None
+    S, innovation = float(ref.kf.S[0, 0]), float(ref.kf.y[0, 0])
+    assert ref.kf.log_likelihood == pytest.approx(-0.5 * (math.log(2 * math.pi * S) + innovation ** 2 / S))
+
+
+def test_kalman_update_is_a_setting_of_the_rgp_adapter():
+    """The adapter's filters (also the one rebuilt after a hyper_window fit)
+    take the setting; fed the same observations, both forms give the same
+    posterior (open loop: in closed loop a rounding difference may flip a
+    tie of eq 80 and the paths part)."""
+    adapters = {form: make_adapter("rgp", ["a"], [0.0], [1.0], points_per_dim=9, min_time=1e9, hyper_window=5.0,
+                                   hyper_max_points=40, kalman_update=form) for form in ("filterpy", "rank_one")}
+    noise = ar1_noise(np.random.default_rng(2), 400, 0.001, 0.9)
+    for ad in adapters.values():
+        ad.reset([0.5])
+        for k in range(400):
+            p = np.array([0.5 + 0.45 * math.sin(0.02 * k)])
+            ad.observe(0.05 * (k + 1), p, (p[0] - 0.3) ** 2 + noise[k])
+    ad, ref = adapters["filterpy"], adapters["rank_one"]
+    assert ad.hyper is not None and ad.filter.kalman_update == "filterpy" and ref.filter.kalman_update == "rank_one"
+    assert ad.filter.kf.x_post is not None and ref.filter.kf.x_post is None
+    np.testing.assert_allclose(ad.mean, ref.mean, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ad.covariance, ref.covariance, rtol=0, atol=1e-9)
+    with pytest.raises(ValueError, match="kalman_update: expected one of 'rank_one', 'filterpy', got 'joseph'"):
+        make_adapter("rgp", ["a"], [0.0], [1.0], kalman_update="joseph")
 
 
 def _basis_rms(seed, white_noise, dt=0.05, psi=0.97, noise_var=0.1, duration=80.0):

@@ -12,8 +12,9 @@ from codesign.outer import (
     STRATEGIES, acquisition_log_values, confidence_mask, flatness_percent, g_efficiency, g_optimal_batch,
     lipschitz_constant, local_penalisation_batch, make_strategy, maximin_batch, negative_log_marginal_likelihood,
     penaliser, perceived_optimum,
-    quadratic_regressors, se_kernel, z_test_mask,
+    quadratic_regressors, z_test_mask,
 )
+from codesign.kernels import se_kernel
 
 
 # ---------------------------------------------------------------------- helpers
@@ -131,7 +132,7 @@ def test_gp_predict_equals_eqs_42_43_with_per_point_noise(standardise):
     mean, var = gp.predict(Xs)
     np.testing.assert_allclose(mean, mean_ref, rtol=1e-9, atol=1e-10)
     np.testing.assert_allclose(var, var_ref, rtol=1e-7, atol=1e-10)
-    np.testing.assert_allclose(se_kernel(Xs, X, sf2, ell), k(Xs, X), rtol=1e-12)
+    np.testing.assert_allclose(se_kernel(Xs, X, length_scale=ell, signal_var=sf2), k(Xs, X), rtol=1e-12)
 
 
 def test_gp_mean_gradient_matches_finite_differences():

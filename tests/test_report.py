@@ -1,4 +1,4 @@
-"""Figures and the HTML report of a study (codesign.figures, codesign.report,
+"""Figures and the HTML report of a study (codesign.rundir, codesign.replay, codesign.figures, codesign.report,
 `codesign report`), and progress on a terminal and off it.
 
 One small stored study (scenarios/quick.toml, about 45 s on two cores) is
@@ -79,28 +79,37 @@ def test_report_command_writes_every_figure_of_the_run_as_a_png(report, run_dir)
     assert "rerunning the confirm episode" in stderr
 
 
-def test_reruns_reproduce_the_stored_episodes(run_dir):
-    from codesign import figures
+def _loaded(run_dir):
+    """The run directory as codesign.rundir reads it (its store closed again)."""
+    from codesign.rundir import load_run
 
-    run = figures.load_run(run_dir)
+    run = load_run(run_dir)
+    run.close()
+    return run
+
+
+def test_reruns_reproduce_the_stored_episodes(run_dir):
+    from codesign import replay
+
+    run = _loaded(run_dir)
     assert run.can_rerun, run.notes
-    trace = figures.trace_inner(run)
+    trace = replay.trace_inner(run)
     assert trace.role == "confirm" and trace.reproduced, (trace.J, trace.stored_J)
     assert trace.names == ("theta_sp",) and trace.units == ("deg",)
     assert trace.p.shape == (trace.t.size, 1) and trace.J_inst.size == trace.t.size
     assert np.all((trace.p >= trace.lower - 1e-9) & (trace.p <= trace.upper + 1e-9))  # typed: degrees
     assert trace.snapshots and trace.snapshots[-1][0] == pytest.approx(trace.t[-1])
     assert trace.best[0] == pytest.approx(run.result["best"]["controller"]["theta_sp"])
-    cases = figures.trace_comparison(run)
+    cases = replay.trace_comparison(run)
     assert [c.case for c in cases] == [row["case"] for row in run.result["table16"]]
     assert all(c.reproduced for c in cases), [(c.J, c.stored_J) for c in cases]
 
 
 def test_replayed_outer_loop_matches_the_stored_iterations(run_dir):
-    from codesign import figures
+    from codesign import replay
 
-    run = figures.load_run(run_dir)
-    its = figures.replay_outer(run)
+    run = _loaded(run_dir)
+    its = replay.replay_outer(run)
     assert [it.iteration for it in its] == [row["iteration"] for row in run.rows]
     for it, row in zip(its, run.rows):
         assert it.predicted_J == pytest.approx(row["predicted_J"], rel=1e-9)
@@ -111,10 +120,10 @@ def test_replayed_outer_loop_matches_the_stored_iterations(run_dir):
 
 
 def test_case_series_of_power_factor_and_lateral_velocity(run_dir, tmp_path):
-    from codesign import figures
+    from codesign import figures, replay
 
-    run = figures.load_run(run_dir)
-    cases = figures.trace_comparison(run)
+    run = _loaded(run_dir)
+    cases = replay.trace_comparison(run)
     for signal in ("power_factor", "v", "J_inst"):
         fig = figures.plot_case_series(cases, signal)
         fig.savefig(tmp_path / f"{signal}.png", dpi=figures.FIGURE_DPI)
@@ -124,7 +133,7 @@ def test_case_series_of_power_factor_and_lateral_velocity(run_dir, tmp_path):
 # ---------------------------------------------------------------- figures from synthetic data
 
 def _inner_trace(d=2, kind="rgp"):
-    from codesign.figures import InnerTrace
+    from codesign.replay import InnerTrace
 
     n = 11
     axes = [np.linspace(5.0, 25.0, n), np.linspace(3.0, 15.0, n)][:d]
@@ -171,7 +180,7 @@ def test_fig17_is_for_a_one_parameter_inner_loop():
 
 
 def _outer_iterations(d, n_iter=2):
-    from codesign.figures import OuterIteration
+    from codesign.replay import OuterIteration
     from codesign.outer import CandidateSet
 
     names = ("x_cm", "K_A", "net_buoyancy")[:d]

@@ -205,6 +205,52 @@ def test_resume_reads_the_scenario_as_run_with_its_overrides(tmp_path, monkeypat
     assert again.design == scenario.design and again.adapter == scenario.adapter
 
 
+def test_one_reader_of_a_run_directory_for_resume_export_and_report(tmp_path):
+    """codesign.rundir.load_run: the scenario as run with its stored seed and FMU, the FMU checked by its
+    sha256; an FMU that changed is a note for the report and an error for resume; the FMU result.json
+    names is found where the store's has changed, and is the one a rerun uses."""
+    import math
+    import shutil
+
+    from codesign.rundir import RESULT_NAME, file_sha256, load_run, read_result, write_result
+    from codesign.study import StudyError, resume_study, start_study
+
+    scenario = load_scenario(QUICK)
+    built = scenario.fmu_path()
+    run_dir = tmp_path / "run"
+    start_study(scenario, run_dir, seed=3).close()
+    with load_run(run_dir) as run:
+        assert run.result is None and run.can_rerun and run.notes == []
+        assert run.scenario.outer.seed == 3 and run.scenario.fmu == "bundled:bat" and run.fmu_path == built
+    store = Store(run_dir)
+    store.set_meta(fmu_sha256="0" * 64)  # as if the bundled BAT had been built from other sources since
+    store.close()
+    with load_run(run_dir) as run:
+        assert run.scenario is not None and not run.can_rerun
+        assert run.fmu_problem == (f"the FMU {built} has changed since the study started "
+                                   f"(sha256 {file_sha256(built)[:12]} now, 000000000000 then)")
+        assert run.notes == [f"{run.fmu_problem}: no episode is rerun, so the figures that need traces are left out"]
+    with pytest.raises(StudyError, match=r"has changed since the study started .*: start a new study instead"):
+        resume_study(run_dir)
+    earlier = tmp_path / "earlier" / "BAT.fmu"  # the study's build, still where result.json says
+    earlier.parent.mkdir()
+    shutil.copyfile(built, earlier)
+    with open(earlier, "ab") as fh:
+        fh.write(b"another build")
+    store = Store(run_dir)
+    store.set_meta(fmu_sha256=file_sha256(earlier))
+    store.close()
+    path = write_result(run_dir, {"status": "stopped", "fmu": str(earlier), "J": math.inf, "Js": [1.0, math.nan]})
+    assert path == run_dir / RESULT_NAME
+    assert read_result(run_dir) == {"status": "stopped", "fmu": str(earlier), "J": None, "Js": [1.0, None]}
+    with load_run(run_dir) as run:
+        assert run.can_rerun and run.fmu_path == earlier and run.scenario.fmu == str(earlier)
+        assert run.result["status"] == "stopped"
+    store, again = resume_study(run_dir)
+    store.close()
+    assert again.fmu_path() == earlier and again.outer.seed == 3
+
+
 def test_progress_is_plain_lines_when_not_a_terminal():
     import io
 

@@ -15,7 +15,8 @@ import pytest
 
 from codesign.errors import FMUError
 from codesign.expression import ExpressionError, compile_expression, parse_objective
-from codesign.generic import ControlSpec, GenericController, LoopSpec
+from codesign.generic import GenericController
+from codesign.specs import ControlSpec, LoopSpec
 from codesign.scenario import ScenarioError, load_scenario
 
 from conftest import ARRAY_SCENARIO, REPO

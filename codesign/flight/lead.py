@@ -1,14 +1,14 @@
-"""The lead filter C(s) = (k_d s + k_p) / (tau s + 1) of eqs 14-16,
-discretised once with python-control and then stepped with plain
-arithmetic."""
+"""The lead filter C(s) = (k_d s + k_p) / (tau s + 1) of eqs 14-16: a
+first-order section discretised once with python-control and then stepped
+with plain arithmetic."""
 from __future__ import annotations
 
-import control
+from ..sections import FirstOrderSection
 
 __all__ = ["LeadFilter"]
 
 
-class LeadFilter:
+class LeadFilter(FirstOrderSection):
     """Discrete lead filter y = C(z) e.
 
     Parameters
@@ -38,19 +38,8 @@ class LeadFilter:
         if not dt > 0:
             raise ValueError(f"sample time dt = {dt} must be positive")
         self.kp, self.kd, self.tau, self.dt = kp, kd, tau, dt
-        self.continuous = control.tf([kd, kp], [tau, 1.0])
-        discrete = control.sample_system(self.continuous, dt, method=method)
-        num, den = discrete.num[0][0], discrete.den[0][0]
-        self.b0, self.b1 = float(num[0] / den[0]), float(num[1] / den[0])
-        self.a1 = float(den[1] / den[0])
-        self.reset()
+        super().__init__([kd, kp], [tau, 1.0], dt, method)
 
     def reset(self, e0: float = 0.0):
         """Starts at steady state for a constant input e0."""
-        self.e = e0
-        self.y = self.kp * e0
-
-    def __call__(self, e: float) -> float:
-        y = self.b0 * e + self.b1 * self.e - self.a1 * self.y
-        self.e, self.y = e, y
-        return y
+        super().reset(e0, self.kp * e0)

@@ -9,33 +9,15 @@ converted to tether speed: 1 V = 0.05 / 1.65 m/s.  Altitude was in cm there.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from ..specs import ParameterSpec
 
-__all__ = ["ParameterSpec", "CONTROLLER_PARAMETERS", "PERTURBATION_PARAMETERS", "OBJECTIVE_PARAMETERS",
+__all__ = ["CONTROLLER_PARAMETERS", "PERTURBATION_PARAMETERS", "OBJECTIVE_PARAMETERS",
            "FLIGHT_MODES", "defaults_si"]
 
 DEG = math.pi / 180.0
 VOLT = 0.05 / 1.65  # m/s of tether speed per rig volt
 
 FLIGHT_MODES = ("stationary", "squarewave", "crosswind")
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One typed parameter: ``value_si = value * factor``."""
-    name: str
-    default: float
-    min: float
-    max: float
-    unit: str          # the unit users type
-    description: str
-    factor: float = 1.0
-
-    def to_si(self, value: float) -> float:
-        return float(value) * self.factor
-
-    def from_si(self, value: float) -> float:
-        return float(value) / self.factor
 
 
 def _angle(name, default, lo, hi, description):

@@ -15,14 +15,14 @@ real rig: call ``propose(t)``, apply the parameters, measure J_inst, call
 from .base import Adapter, ParameterSpace, DEFAULT_MEMORY_LIMIT, flatness, regular_grid
 from .extremum_seeking import ExtremumSeeking, check_frequencies, default_frequencies
 from .entropy_doe import EntropyDoE, quadratic_regressors, linear_regressors
-from .rgp import (RGPAdapter, RGPCFilter, se_kernel, optimum_moments_mc, optimum_moments_independent,
-                  fit_hyperparameters)
+from .rgpc_filter import RGPCFilter, KALMAN_UPDATES
+from .rgp import RGPAdapter, optimum_moments_mc, optimum_moments_independent, fit_hyperparameters
 
 __all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "flatness", "regular_grid",
            "ExtremumSeeking", "check_frequencies", "default_frequencies",
            "EntropyDoE", "quadratic_regressors", "linear_regressors",
-           "RGPAdapter", "RGPCFilter", "se_kernel", "optimum_moments_mc", "optimum_moments_independent",
-           "fit_hyperparameters", "STRATEGIES", "make_adapter"]
+           "RGPAdapter", "RGPCFilter", "KALMAN_UPDATES", "optimum_moments_mc", "optimum_moments_independent",
+           "fit_hyperparameters", "STRATEGIES", "make_adapter", "build_adapter"]
 
 #: Strategy names accepted by :func:`make_adapter` (and scenario files' inner.strategy).
 STRATEGIES = {
@@ -67,3 +67,8 @@ def make_adapter(kind, names, lower, upper, sense="min", dt=0.025, **settings):
             bad = [k for k in settings if k not in known]
             raise ValueError(f"{', '.join(bad)}: not a setting of {kind}; known settings: {', '.join(known)}") from None
         raise
+
+
+def build_adapter(spec, sense="min", dt=0.025):
+    """The adapter of a :class:`codesign.specs.AdapterSpec`."""
+    return make_adapter(spec.kind, spec.names, spec.lower, spec.upper, sense=sense, dt=dt, **spec.settings)

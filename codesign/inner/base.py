@@ -22,9 +22,11 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..bounds import checked_box
+from ..sense import check_sense
 
-__all__ = ["Adapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive", "check_memory",
-           "regular_grid", "flatness", "check_sense", "GuardedGrid"]
+__all__ = ["Adapter", "AdapterBase", "GridAdapter", "ParameterSpace", "DEFAULT_MEMORY_LIMIT", "check_positive",
+           "check_memory", "check_points_per_dim", "check_length_scales", "check_observation", "regular_grid",
+           "flatness"]
 
 log = logging.getLogger(__name__)
 
@@ -76,41 +78,6 @@ class Adapter(Protocol):
         ...
 
 
-class GuardedGrid:
-    """avoid() for the grid-based laws (RGP-C, entropy DoE): a guard on the
-    plant's outputs failed at the commanded parameters u_c on their way to
-    the present target.  The grid points nearest both leave the reduced
-    space ``mask`` (the plant is at its limit at u_c, and the way to the
-    target is unsafe; never the last point), and the law heads for its
-    perceived optimum for ``guard_hold`` seconds, during which it neither
-    selects a new target nor counts another avoid.  (A safety extension,
-    not part of the dissertation.)  A law provides X, mask, u_c, converged,
-    guard_hold, guard_events, t_avoid, _require_reset, _target_point() and
-    _retreat(t)."""
-
-    def avoid(self, t: float) -> None:
-        self._require_reset()
-        t = float(t)
-        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
-            return
-        left_out = []
-        for u in (self.u_c, self._target_point()):
-            if u is None:
-                continue
-            nearest = int(np.argmin(((self.X - u) ** 2).sum(axis=1)))
-            if self.mask[nearest] and self.mask.sum() > 1:
-                self.mask[nearest] = False
-                left_out.append(nearest)
-        self.guard_events += 1
-        self.t_avoid = t
-        self._retreat(t)
-        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
-
-    def retreating(self, t: float) -> bool:
-        """True for guard_hold seconds after an avoid."""
-        return self.t_avoid is not None and t - self.t_avoid < self.guard_hold
-
-
 def check_positive(name: str, value, allow_zero: bool = False, allow_inf: bool = False) -> float:
     """A finite positive float or a ValueError naming the setting."""
     try:
@@ -122,12 +89,6 @@ def check_positive(name: str, value, allow_zero: bool = False, allow_inf: bool =
     if v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{name}: must be {'>= 0' if allow_zero else 'positive'}, got {v:g}")
     return v
-
-
-def check_sense(sense: str) -> str:
-    if sense not in ("min", "max"):
-        raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
-    return sense
 
 
 def check_memory(s: int, memory_limit: float, setting: str) -> None:
@@ -160,6 +121,16 @@ def check_points_per_dim(points_per_dim, d: int, memory_limit: float, setting: s
     s = int(np.prod(n.astype(float)))
     check_memory(s, memory_limit, setting)
     return n
+
+
+def check_length_scales(value, d: int, name: str = "length_scale") -> np.ndarray:
+    """One positive length scale, or one per parameter, as an array of d."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, d):
+        raise ValueError(f"{name}: expected a number or {d} numbers, got {np.asarray(value).tolist()}")
+    for v in arr:
+        check_positive(name, v)
+    return np.broadcast_to(arr, (d,)).copy()
 
 
 def flatness(values: np.ndarray, scale: float | None = None) -> float:
@@ -253,3 +224,161 @@ def check_observation(t, J_inst, t_last):
     if t_last is not None and t <= t_last:
         raise ValueError(f"t: observations must move forward in time, got {t:g} after {t_last:g}")
     return t, J
+
+
+class AdapterBase:
+    """What the three laws do alike: the parameter space, sense and sample
+    time of their settings, and the clock of their observations."""
+
+    def _configure(self, names, lower, upper, sense, dt, log_scale=()) -> int:
+        """Set space, names, sense and dt from the settings; returns d."""
+        self.space = ParameterSpace(names, lower, upper, log_scale)
+        self.names = self.space.names
+        self.sense = check_sense(sense)
+        self.dt = check_positive("dt", dt)
+        return self.space.d
+
+    def _clock(self, t: float) -> float:
+        """Record an observation at t: the time since the previous one (dt for the first)."""
+        h = self.dt if self.t_last is None else t - self.t_last
+        if self.t_first is None:
+            self.t_first = t
+        self.t_last = t
+        return h
+
+
+class GridAdapter(AdapterBase):
+    """The grid-based laws (RGP-C, entropy DoE): a regular grid X of points
+    over the scaled space, the reduced space ``mask`` over it that only
+    shrinks, commanded parameters u_c moving toward a target on the grid,
+    convergence onto the grid point of the best estimate, and avoid() for a
+    guard.
+
+    A law calls :meth:`_configure_grid` in its constructor and
+    :meth:`_reset_grid` in reset(), and provides ``flatness_scale``,
+    ``guard_hold``, ``surface()`` (its estimate of J at every grid point),
+    ``_estimates(idx)`` (the same at the grid points idx),
+    ``_has_estimate()``, ``_move(t, elapsed)`` (advance u_c),
+    ``_target_point()`` and ``_retreat(t)``.
+    """
+
+    def _configure_grid(self, names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit) -> int:
+        d = self._configure(names, lower, upper, sense, dt, log_scale)
+        self.memory_limit = check_positive("memory_limit", memory_limit)
+        self.points_per_dim = check_points_per_dim(points_per_dim, d, self.memory_limit)
+        self.X = regular_grid(self.points_per_dim, d)
+        self.mask = None  # made by reset()
+        self.converged = False
+        return d
+
+    def _reset_grid(self, p0) -> None:
+        """Command p0 (SI) over the full grid; clear the clock, convergence and guard."""
+        self.p_c = self.space.check_point(p0)
+        self.u_c = self.space.to_unit(self.p_c)
+        self.mask = np.ones(self.s, dtype=bool)
+        self.converged = False
+        self.t_converged = None
+        self.t_first = None
+        self.t_last = None
+        self.t_propose = None
+        self.guard_events = 0
+        self.t_avoid = None
+
+    def _require_reset(self):
+        if self.mask is None:
+            raise RuntimeError("call reset(p0) before using the adapter")
+
+    @property
+    def s(self) -> int:
+        """Number of grid points."""
+        return self.X.shape[0]
+
+    @property
+    def grid(self) -> np.ndarray:
+        """The grid in SI units, shape (s, d)."""
+        return self.space.from_unit(self.X)
+
+    @property
+    def reduced_mask(self) -> np.ndarray:
+        """Boolean mask over the grid: the reduced space (None before reset)."""
+        return None if self.mask is None else self.mask.copy()
+
+    def _best_index(self) -> int:
+        """Grid index of the best estimate over the reduced space."""
+        idx = np.flatnonzero(self.mask)
+        values = self._estimates(idx)
+        return int(idx[np.argmin(values) if self.sense == "min" else np.argmax(values)])
+
+    def _leave_out(self, reject, best: int) -> None:
+        """The rejected grid points leave the reduced space; never the perceived optimum (index best)."""
+        reject[best] = False
+        self.mask &= ~reject
+
+    def _converge(self, t: float) -> None:
+        self.converged = True
+        self.t_converged = t
+
+    def _accept(self, t, p_c, J_inst):
+        """(t, J, u, h) of an observation: u the scaled p_c, h the time since
+        the previous one; None once converged (the model is frozen)."""
+        self._require_reset()
+        t, J = check_observation(t, J_inst, self.t_last)
+        if self.converged:
+            return None
+        u = self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True))
+        return t, J, u, self._clock(t)
+
+    def propose(self, t: float) -> np.ndarray:
+        """The commanded parameters moved on by the law; best() once converged."""
+        self._require_reset()
+        t = float(t)
+        if self.converged:
+            self.p_c = self.best()
+            self.u_c = self.space.to_unit(self.p_c)
+            return self.p_c.copy()
+        elapsed = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
+        self.t_propose = t
+        self._move(t, elapsed)
+        self.p_c = self.space.from_unit(self.u_c)
+        return self.p_c.copy()
+
+    def best(self) -> np.ndarray:
+        """Grid point of the best estimate over the reduced space, SI (p0 before any observation)."""
+        self._require_reset()
+        if not self._has_estimate():
+            return self.p_c.copy()
+        return self.space.from_unit(self.X[self._best_index()])
+
+    def flatness(self) -> float:
+        """Flatness of the estimate over the reduced space, eq 84 (eqs 85, 86)."""
+        self._require_reset()
+        return flatness(self.surface()[self.mask], self.flatness_scale)
+
+    def avoid(self, t: float) -> None:
+        """A guard on the plant's outputs failed at the commanded parameters
+        u_c on their way to the present target.  The grid points nearest both
+        leave the reduced space (the plant is at its limit at u_c, and the
+        way to the target is unsafe; never the last point), and the law
+        heads for its perceived optimum for ``guard_hold`` seconds, during
+        which it neither selects a new target nor counts another avoid.  (A
+        safety extension, not part of the dissertation.)"""
+        self._require_reset()
+        t = float(t)
+        if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
+            return
+        left_out = []
+        for u in (self.u_c, self._target_point()):
+            if u is None:
+                continue
+            nearest = int(np.argmin(((self.X - u) ** 2).sum(axis=1)))
+            if self.mask[nearest] and self.mask.sum() > 1:
+                self.mask[nearest] = False
+                left_out.append(nearest)
+        self.guard_events += 1
+        self.t_avoid = t
+        self._retreat(t)
+        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
+
+    def retreating(self, t: float) -> bool:
+        """True for guard_hold seconds after an avoid."""
+        return self.t_avoid is not None and t - self.t_avoid < self.guard_hold

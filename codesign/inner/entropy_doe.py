@@ -38,8 +38,7 @@ from collections import deque
 
 import numpy as np
 
-from .base import (DEFAULT_MEMORY_LIMIT, check_observation, ParameterSpace, check_points_per_dim, check_positive, check_sense,
-                   flatness, regular_grid, GuardedGrid)
+from .base import DEFAULT_MEMORY_LIMIT, GridAdapter, check_positive
 
 __all__ = ["EntropyDoE", "quadratic_regressors", "linear_regressors"]
 
@@ -65,17 +64,14 @@ def quadratic_regressors(U: np.ndarray) -> np.ndarray:
 _REGRESSORS = {"quadratic": quadratic_regressors, "linear": linear_regressors}
 
 
-class EntropyDoE(GuardedGrid):
+class EntropyDoE(GridAdapter):
     """Entropy-based DoE adaptation (Fig 13).
 
     Parameters
     ----------
-    names : sequence of str
-    lower, upper : array_like, shape (d,)
-        Bounds, SI.
-    sense : {"min", "max"}
-    dt : float
-        Nominal sample time, s.
+    names, lower, upper, sense, dt
+        As for every adapter: parameter names, SI bounds, "min" or "max",
+        nominal sample time in s (docs/inner.md, "The interface").
     points_per_dim : int or sequence of int
         Candidate grid points per parameter (default 21); the grid has n^d points.
     K : float
@@ -142,13 +138,7 @@ class EntropyDoE(GuardedGrid):
                  eps=1e-3, K_sel=100.0, T_d=1.0, tau_f=2.0, regressors="quadratic", rls_v0=1e4, K_rej=0.1,
                  reject_after=20.0, eps_R=0.01, min_fraction=0.05, flatness_scale=None, min_time=30.0,
                  guard_hold=None, log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
-        self.space = ParameterSpace(names, lower, upper, log_scale)
-        self.names = self.space.names
-        d = self.space.d
-        self.sense = check_sense(sense)
-        self.dt = check_positive("dt", dt)
-        self.memory_limit = check_positive("memory_limit", memory_limit)
-        self.points_per_dim = check_points_per_dim(points_per_dim, d, self.memory_limit)
+        d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit)
         self.K = check_positive("K", K)
         if self.K * self.dt > 1.0:
             raise ValueError(f"K: K dt = {self.K * self.dt:g} exceeds 1, the forward-Euler step of eq 55 would "
@@ -174,54 +164,25 @@ class EntropyDoE(GuardedGrid):
         self.flatness_scale = None if flatness_scale is None else check_positive("flatness_scale", flatness_scale)
         self.min_time = check_positive("min_time", min_time, allow_zero=True)
         self.guard_hold = self.tau_f if guard_hold is None else check_positive("guard_hold", guard_hold, allow_zero=True)
-        self.X = regular_grid(self.points_per_dim, d)
         Phi = np.asarray(self.regressors(self.X), dtype=float)
         if Phi.ndim != 2 or Phi.shape[0] != self.X.shape[0] or not np.all(np.isfinite(Phi)):
             raise ValueError(f"regressors: must map (n, {d}) scaled points to a finite (n, m) array, "
                              f"got shape {Phi.shape}")
         self.Phi = Phi  # regressors at the grid, (s, m)
         self.H = None
-        self.converged = False
-
-    @property
-    def s(self) -> int:
-        return self.X.shape[0]
-
-    @property
-    def grid(self) -> np.ndarray:
-        """Candidate grid in SI units, shape (s, d)."""
-        return self.space.from_unit(self.X)
-
-    @property
-    def reduced_mask(self) -> np.ndarray:
-        """Boolean mask over the candidate grid: the reduced set (None before reset)."""
-        return None if self.H is None else self.mask.copy()
-
-    def _require_reset(self):
-        if self.H is None:
-            raise RuntimeError("call reset(p0) before using the adapter")
 
     def reset(self, p0) -> None:
         """Start at p0 (SI): H = 1 everywhere, RLS at V = rls_v0 I, beta = 0, full grid."""
-        self.p_c = self.space.check_point(p0)
-        self.u_c = self.space.to_unit(self.p_c)
+        self._reset_grid(p0)
         self.target = self.u_c.copy()
         self.H = np.ones(self.s)
         m = self.Phi.shape[1]
         self.beta = np.zeros(m)
         self.V = self.rls_v0 * np.eye(m)
-        self.mask = np.ones(self.s, dtype=bool)
         self.history = deque()  # (t, u_c) for p_c,prev = p_c(t - T_d)
-        self.converged = False
-        self.t_converged = None
-        self.t_first = None
-        self.t_last = None
-        self.t_propose = None
         self._e2_sum = 0.0
         self._e2_n = 0
         self._n_obs = 0
-        self.guard_events = 0
-        self.t_avoid = None
 
     # -- pieces ------------------------------------------------------------
     def surface(self) -> np.ndarray:
@@ -229,10 +190,11 @@ class EntropyDoE(GuardedGrid):
         self._require_reset()
         return self.Phi @ self.beta
 
-    def _best_index(self) -> int:
-        idx = np.flatnonzero(self.mask)
-        J = self.Phi[idx] @ self.beta
-        return int(idx[np.argmin(J) if self.sense == "min" else np.argmax(J)])
+    def _estimates(self, idx) -> np.ndarray:
+        return self.Phi[idx] @ self.beta
+
+    def _has_estimate(self) -> bool:
+        return self._n_obs > 0
 
     def _previous(self, t) -> np.ndarray:
         """p_c(t - T_d): the newest recorded commanded point at or before t - T_d
@@ -251,23 +213,13 @@ class EntropyDoE(GuardedGrid):
         return self.X[idx[int(np.argmax(score))]]
 
     # -- adapter interface ---------------------------------------------
-    def propose(self, t: float) -> np.ndarray:
+    def _move(self, t, h) -> None:
         """Select p_c' by eq 56 and move the commanded parameters through the
-        first-order filter; best() once converged."""
-        self._require_reset()
-        t = float(t)
-        if self.converged:
-            self.p_c = self.best()
-            self.u_c = self.space.to_unit(self.p_c)
-            return self.p_c.copy()
-        h = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
-        self.t_propose = t
+        first-order filter over the h seconds since the last proposal."""
         if not self.retreating(t):
             self.target = self._select(t)
         self.u_c = self.u_c + (1.0 - math.exp(-h / self.tau_f)) * (self.target - self.u_c)  # first-order filter
         self.history.append((t, self.u_c.copy()))
-        self.p_c = self.space.from_unit(self.u_c)
-        return self.p_c.copy()
 
     def _target_point(self):
         return self.target
@@ -278,15 +230,10 @@ class EntropyDoE(GuardedGrid):
     def observe(self, t: float, p_c, J_inst: float) -> None:
         """Entropy update (eq 55), RLS update (eqs 58-61), rejection (eq 62)
         and the convergence test, for J_inst measured at p_c (SI) at time t."""
-        self._require_reset()
-        t, J = check_observation(t, J_inst, self.t_last)
-        if self.converged:
+        accepted = self._accept(t, p_c, J_inst)
+        if accepted is None:
             return
-        h = self.dt if self.t_last is None else t - self.t_last
-        if self.t_first is None:
-            self.t_first = t
-        self.t_last = t
-        u = self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True))
+        t, J, u, h = accepted
         # eq 55, forward Euler over h: H <- H + h K H (exp(-K_ent / (d + eps)) - 1)
         d = np.sqrt(((self.X - u) ** 2).sum(axis=1))
         step = min(self.K * h, 1.0)
@@ -309,8 +256,7 @@ class EntropyDoE(GuardedGrid):
             flat = self.flatness()
             frac = float(self.mask.mean())
             if flat <= self.eps_R or frac <= self.min_fraction:
-                self.converged = True
-                self.t_converged = t
+                self._converge(t)
                 log.info("entropy DoE converged at t = %.3f s (flatness %.4g, %.1f %% of the grid left): %s", t,
                          flat, 100.0 * frac, ", ".join(f"{n} = {v:.6g}" for n, v in zip(self.names, self.best())))
 
@@ -322,20 +268,7 @@ class EntropyDoE(GuardedGrid):
             reject = Jhat[b] < Jhat - self.K_rej * self.H
         else:
             reject = Jhat[b] > Jhat + self.K_rej * self.H
-        reject[b] = False
-        self.mask &= ~reject
-
-    def flatness(self) -> float:
-        """Flatness of J_hat over the reduced grid, as eq 84."""
-        self._require_reset()
-        return flatness((self.Phi @ self.beta)[self.mask], self.flatness_scale)
-
-    def best(self) -> np.ndarray:
-        """Grid point of the best J_hat over the reduced grid, SI (p0 before any observation)."""
-        self._require_reset()
-        if self._n_obs == 0:
-            return self.p_c.copy()
-        return self.space.from_unit(self.X[self._best_index()])
+        self._leave_out(reject, b)
 
     def optimum_variance(self) -> float:
         """RLS prediction variance at the perceived optimum,

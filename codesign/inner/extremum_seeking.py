@@ -28,7 +28,7 @@ from collections import deque
 
 import numpy as np
 
-from .base import check_observation, DEFAULT_MEMORY_LIMIT, ParameterSpace, check_positive, check_sense
+from .base import DEFAULT_MEMORY_LIMIT, AdapterBase, check_observation, check_positive
 
 __all__ = ["ExtremumSeeking", "check_frequencies", "default_frequencies"]
 
@@ -96,7 +96,7 @@ def _per_parameter(name, value, d, allow_zero=False):
     return np.broadcast_to(arr, (d,)).astype(float).copy()
 
 
-class ExtremumSeeking:
+class ExtremumSeeking(AdapterBase):
     """Multiparameter sinusoidal extremum seeking with convergence detection (eq 50).
 
     Parameters
@@ -165,11 +165,7 @@ class ExtremumSeeking:
     def __init__(self, names, lower, upper, sense="min", dt=0.025, *, amplitude=None, omega=None,
                  omega_base=1.0, gain=1.0, omega_h=None, omega_l=None, phase=0.0, eps_es=1e-3,
                  window=20.0, omega_d=None, min_time=0.0, freq_tol=0.02, memory_limit=DEFAULT_MEMORY_LIMIT):
-        self.space = ParameterSpace(names, lower, upper)
-        self.names = self.space.names
-        d = self.space.d
-        self.sense = check_sense(sense)
-        self.dt = check_positive("dt", dt)
+        d = self._configure(names, lower, upper, sense, dt)
         self.freq_tol = check_positive("freq_tol", freq_tol)
         self.omega_base = check_positive("omega_base", omega_base)
         if omega is None:
@@ -249,10 +245,7 @@ class ExtremumSeeking:
         the law: the dither of the last propose() is demodulated)."""
         self._require_reset()
         t, J = check_observation(t, J_inst, self.t_last)
-        h = self.dt if self.t_last is None else t - self.t_last
-        if self.t_first is None:
-            self.t_first = t
-        self.t_last = t
+        h = self._clock(t)
         self.history.append((t, J))
         while self.history and self.history[0][0] < t - self.window:
             self.history.popleft()

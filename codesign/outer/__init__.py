@@ -16,7 +16,7 @@
 See docs/outer.md.
 """
 from .space import CandidateSet, default_points_per_axis
-from .gp import GaussianProcess, NOISE_MODES, se_kernel, robust_cholesky, negative_log_marginal_likelihood
+from .gp import GaussianProcess, NOISE_MODES, robust_cholesky, negative_log_marginal_likelihood
 from .batch_bo import (ACQUISITIONS, lipschitz_constant, penaliser, log_penaliser, acquisition_log_values,
                        local_penalisation_batch, maximin_batch)
 from .gdoe import (quadratic_regressors, g_criterion, g_optimal_batch, g_efficiency, DistanceWeightedRegression,
@@ -25,7 +25,7 @@ from .reduction import confidence_mask, perceived_optimum, flatness_percent
 from .strategies import IterationSummary, GPBatchBO, GOptimalDoE, STRATEGIES, make_strategy
 
 __all__ = ["CandidateSet", "default_points_per_axis",
-           "GaussianProcess", "NOISE_MODES", "se_kernel", "robust_cholesky", "negative_log_marginal_likelihood",
+           "GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood",
            "ACQUISITIONS", "lipschitz_constant", "penaliser", "log_penaliser", "acquisition_log_values",
            "local_penalisation_batch", "maximin_batch",
            "quadratic_regressors", "g_criterion", "g_optimal_batch", "g_efficiency", "DistanceWeightedRegression",

@@ -24,6 +24,8 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.special import log_ndtr, ndtr
 
+from ..sense import check_sense
+
 __all__ = ["ACQUISITIONS", "lipschitz_constant", "penaliser", "log_penaliser", "acquisition_log_values",
            "local_penalisation_batch", "maximin_batch"]
 
@@ -36,12 +38,6 @@ ACQUISITIONS = ("variance", "ei", "ucb")
 _FLAT_GRADIENT = 1e-7
 _FALLBACK_LIPSCHITZ = 10.0  # GPyOpt / Emukit rule, standardised output units
 _LIPSCHITZ_RANDOM_POINTS = 500
-
-
-def _check_sense(sense):
-    if sense not in ("min", "max"):
-        raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
-    return sense
 
 
 def lipschitz_constant(gp, X_unit_candidates, rng, n_random: int = _LIPSCHITZ_RANDOM_POINTS) -> float:
@@ -93,7 +89,7 @@ def lipschitz_constant(gp, X_unit_candidates, rng, n_random: int = _LIPSCHITZ_RA
 
 def log_penaliser(x_unit, centre_unit, L, M, mean_c, var_c, sense):
     """log phi of eqs 45-46 (see :func:`penaliser`), computed as log_ndtr(sqrt(2) z)."""
-    _check_sense(sense)
+    check_sense(sense)
     x = np.atleast_2d(np.asarray(x_unit, dtype=float))
     r = np.linalg.norm(x - np.asarray(centre_unit, dtype=float), axis=1)
     # eq 46 for maximisation; minimisation mirrors f -> -f (M -> -M, mu -> -mu)
@@ -160,7 +156,7 @@ def acquisition_log_values(mean, var, sense, best_observed, acquisition="varianc
     scale : float
         Output scale (std of y) that standardises "ei" and "ucb".
     """
-    _check_sense(sense)
+    check_sense(sense)
     mean = np.asarray(mean, dtype=float)
     var = np.asarray(var, dtype=float)
     if acquisition == "variance":
@@ -209,7 +205,7 @@ def local_penalisation_batch(gp, candidates_unit, n, sense, best_observed, acqui
         Indices into candidates_unit, in the order chosen; k = n unless
         fewer candidates are far enough apart.  Ties go to the lowest index.
     """
-    _check_sense(sense)
+    check_sense(sense)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n: expected an integer >= 1, got {n!r}")
     if acquisition not in ACQUISITIONS:

@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from .reduction import _check_mask, _check_sense, perceived_optimum, tie_tolerance
+from ..sense import check_sense
+from .reduction import check_mask, perceived_optimum, tie_tolerance
 
 __all__ = ["quadratic_regressors", "g_criterion", "g_optimal_batch", "g_efficiency",
            "DistanceWeightedRegression", "z_test_mask"]
@@ -420,9 +421,9 @@ def z_test_mask(mean, S, sense, z_threshold=1.96, mask=None, optimum=None) -> np
         True where a candidate is kept; a mean that ties with the optimum's
         to rounding (:func:`~codesign.outer.reduction.tie_tolerance`) is kept.
     """
-    _check_sense(sense)
+    check_sense(sense)
     mean = np.asarray(mean, dtype=float)
-    mask = np.ones(mean.size, dtype=bool) if mask is None else _check_mask(mask, mean.size)
+    mask = np.ones(mean.size, dtype=bool) if mask is None else check_mask(mask, mean.size)
     S = float(S)
     if not (S >= 0):
         raise ValueError(f"S: expected a number >= 0, got {S!r}")

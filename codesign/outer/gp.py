@@ -18,7 +18,9 @@ from scipy.linalg import cho_solve, solve_triangular
 from scipy.linalg.lapack import dtrtri
 from scipy.optimize import minimize
 
-__all__ = ["GaussianProcess", "NOISE_MODES", "se_kernel", "robust_cholesky", "negative_log_marginal_likelihood"]
+from ..kernels import se_kernel
+
+__all__ = ["GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood"]
 
 log = logging.getLogger(__name__)
 
@@ -29,28 +31,6 @@ NOISE_MODES = ("given", "given+fitted", "fitted")
 _JITTERS = (0.0,) + tuple(10.0 ** k for k in range(-12, -3))
 # The marginal likelihood returned where K_x cannot be factorised: L-BFGS-B backs off.
 _FAILED_NLL = 1e25
-
-
-def se_kernel(A: np.ndarray, B: np.ndarray, signal_var: float, lengthscales) -> np.ndarray:
-    """ARD squared-exponential covariance of eq 40,
-    k(x, x') = alpha^2 exp(-1/2 (x - x')^T Lambda^-1 (x - x')), Lambda = diag(l_i^2).
-
-    Parameters
-    ----------
-    A : ndarray, shape (m, d)
-    B : ndarray, shape (n, d)
-    signal_var : float
-        alpha^2.
-    lengthscales : float or array_like, shape (d,)
-
-    Returns
-    -------
-    ndarray, shape (m, n)
-    """
-    ell = np.broadcast_to(np.asarray(lengthscales, dtype=float), (A.shape[1],))
-    As, Bs = A / ell, B / ell
-    sq = (As ** 2).sum(1)[:, None] + (Bs ** 2).sum(1)[None, :] - 2.0 * As @ Bs.T
-    return signal_var * np.exp(-0.5 * np.maximum(sq, 0.0))
 
 
 def robust_cholesky(K: np.ndarray):
@@ -337,7 +317,7 @@ class GaussianProcess:
             raise RuntimeError("GaussianProcess: call fit() before predict()")
 
     def _cross_kernel(self, X):
-        return se_kernel(X, self.X_train_, self.signal_var_, self.lengthscales_)
+        return se_kernel(X, self.X_train_, length_scale=self.lengthscales_, signal_var=self.signal_var_)
 
     def predict(self, X_unit):
         """Posterior of the latent f at X_unit (eqs 42, 43).

@@ -17,18 +17,15 @@ import math
 
 import numpy as np
 
-__all__ = ["perceived_optimum", "confidence_mask", "flatness_percent", "tie_tolerance"]
+from ..sense import check_sense
+
+__all__ = ["perceived_optimum", "confidence_mask", "flatness_percent", "tie_tolerance", "check_mask"]
 
 log = logging.getLogger(__name__)
 
 
-def _check_sense(sense):
-    if sense not in ("min", "max"):
-        raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
-    return sense
-
-
-def _check_mask(mask, n, label="mask"):
+def check_mask(mask, n, label="mask"):
+    """mask as an array when it is a bool array of shape (n,), else a ValueError naming label."""
     mask = np.asarray(mask)
     if mask.shape != (n,) or mask.dtype != bool:
         raise ValueError(f"{label}: expected a bool array of shape ({n},), got {mask.dtype} {mask.shape}")
@@ -62,9 +59,9 @@ def perceived_optimum(mean, mask, sense) -> int:
     ValueError
         When the mask is empty.
     """
-    _check_sense(sense)
+    check_sense(sense)
     mean = np.asarray(mean, dtype=float)
-    mask = _check_mask(mask, mean.size)
+    mask = check_mask(mask, mean.size)
     idx = np.flatnonzero(mask)
     if idx.size == 0:
         raise ValueError("mask: the reduced space is empty, there is no perceived optimum")
@@ -97,10 +94,10 @@ def confidence_mask(mean, var, mask, sense, k_conf=1.96, optimum=None) -> np.nda
         and any candidate whose mean ties with it (to :func:`tie_tolerance`),
         is never rejected.
     """
-    _check_sense(sense)
+    check_sense(sense)
     mean = np.asarray(mean, dtype=float)
     var = np.asarray(var, dtype=float)
-    mask = _check_mask(mask, mean.size)
+    mask = check_mask(mask, mean.size)
     if var.shape != mean.shape:
         raise ValueError(f"var: expected shape {mean.shape}, got {var.shape}")
     if not (math.isfinite(k_conf) and k_conf >= 0):
@@ -138,9 +135,9 @@ def flatness_percent(mean, mask, sense="min") -> float:
         0 for a flat mean, inf when the best is 0 and the spread is not, nan
         for an empty mask.
     """
-    _check_sense(sense)
+    check_sense(sense)
     mean = np.asarray(mean, dtype=float)
-    mask = _check_mask(mask, mean.size)
+    mask = check_mask(mask, mean.size)
     values = mean[mask]
     if values.size == 0:
         return math.nan

@@ -38,6 +38,7 @@ from .gdoe import DistanceWeightedRegression, g_optimal_batch, z_test_mask
 from .gp import NOISE_MODES, GaussianProcess
 from .reduction import confidence_mask, flatness_percent, perceived_optimum
 from .space import CandidateSet
+from ..sense import check_sense
 
 __all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy"]
 
@@ -145,8 +146,7 @@ class _OuterStrategy(abc.ABC):
     def __init__(self, candidates: CandidateSet, sense: str, **settings):
         if not isinstance(candidates, CandidateSet):
             raise ValueError(f"candidates: expected a CandidateSet, got {type(candidates).__name__}")
-        if sense not in ("min", "max"):
-            raise ValueError(f"sense: expected 'min' or 'max', got {sense!r}")
+        check_sense(sense)
         unknown = [k for k in settings if k not in self.SETTINGS]
         if unknown:
             raise ValueError(f"{unknown[0]}: not a setting of {type(self).__name__}; "

@@ -1,0 +1,322 @@
+"""The binding pass of reading a scenario: the schema pass's
+:class:`~codesign.schema.Draft` against the FMU's model description --
+every name (mapped or the FMU's own), its causality and type, its unit and
+declared range -- then the case's controller, the expression objective,
+the inner loop, the design space and the outer strategy.  Every mistake is
+kept, so that one load reports them all.
+"""
+from __future__ import annotations
+
+import difflib
+
+from .errors import CodesignError, FMUError, ScenarioError
+from .expression import ExpressionError, compile_expression, parse_objective
+from .specs import AdapterSpec, DesignSpace, ObjectiveSpec, PlantSpec
+
+__all__ = ["Binder"]
+
+
+def _hint(name, variables):
+    close = difflib.get_close_matches(name, list(variables), n=3)
+    return f"; did you mean {', '.join(close)}?" if close else ""
+
+
+class Binder:
+    """Binds the draft of a schema pass's :class:`~codesign.schema.Reader` to
+    its FMU (``bind(scenario)``); mistakes collect in the reader's
+    ``errors``, so that they keep the file's order."""
+
+    def __init__(self, reader):
+        self.draft = draft = reader.draft
+        self.errors, self.guard, self.unknown = reader.errors, reader.guard, reader.unknown
+        self.source = draft.source
+        self.case = draft.case
+        self.broken_map = set()   # map entries already reported
+        self.bad_names = set()    # names whose FMU variable was reported unfit (not reported again)
+        self.fmu_parameters = {}  # (value reference, element) -> the name that sets it
+        self.adapted = {}         # adapted name -> (lo, hi, x0) SI, from the case once units are known
+        self.has_expression = draft.expression is not None
+
+    def check_spec(self, where, spec, value):
+        return spec.checked_si(self.source, where, value)
+
+    # -- the scenario ----------------------------------------------------------
+
+    def bind(self, scenario):
+        """Fills ``scenario`` (a codesign.scenario.Scenario of the draft's
+        source, name, FMU and timing) from the draft."""
+        d, case = self.draft, self.case
+        label = case.objective_label(d.case_draft, self, self.has_expression)
+        if not d.window_start_given:
+            d.window[0] = case.default_window_start(d.case_draft)
+        start, end = d.window[0], d.window[1] if d.window[1] is not None else d.duration
+        if not 0 <= start < end <= d.duration:
+            self.errors.append(ScenarioError(
+                self.source, "objective.window_start",
+                f"evaluation window [{start:g}, {end:g}] s must lie inside the episode [0, {d.duration:g}] s"))
+        scenario.window, scenario.objective = (start, end), label
+        desc = self.guard(self.describe, scenario)
+        if desc is not None:
+            self.guard(self.check_interface, scenario, desc)
+            for name, (where, target, unit) in d.plant_map.items():
+                if self.guard(self.plant_ref, desc, where, name, None) is None:
+                    self.broken_map.add(name)
+        bound = self.guard(case.bind, d.case_draft, self, desc)
+        if bound is not None:
+            scenario.control, scenario.controller_specs, scenario.controller = bound
+        if desc is not None:
+            if d.expression is not None and scenario.control is not None:
+                self.guard(self.build_objective, scenario, desc)
+            if scenario.control is not None:
+                self.guard(case.check_interface, scenario, self, desc)
+        elif d.expression is not None and d.sense is not None:  # the sense still matters for the adapter
+            scenario.objective_spec = ObjectiveSpec(d.expression[1], "integral", "", d.sense)
+        if d.inner is not None and scenario.control is not None:
+            self.guard(self.build_adapter, scenario)
+            for name, (where, lo, hi) in d.inner.guard.items():
+                self.guard(self.check_guard, scenario, desc, where, name)
+        if desc is not None:
+            for name, (where, value) in d.plant_typed.items():
+                self.guard(self.set_plant, scenario, desc, where, name, value)
+            if d.design_typed:
+                self.guard(self.build_design, scenario, desc)
+        if d.outer is not None:
+            if not d.design_typed:
+                self.errors.append(ScenarioError(self.source, "design",
+                                                 "an [outer] loop needs design variables: add a [design] table"))
+            else:
+                self.guard(self.check_outer_settings, scenario)
+        elif d.design_typed:
+            self.errors.append(ScenarioError(self.source, "outer", "a [design] table needs an [outer] loop "
+                                             "(strategy = 'gp_bo' or 'g_optimal')"))
+    def describe(self, scenario):
+        from .modeldesc import describe_fmu
+
+        try:
+            return describe_fmu(scenario.fmu_path())
+        except CodesignError as exc:
+            raise ScenarioError(self.source, "plant.fmu", str(exc)) from None
+
+    def check_interface(self, scenario, desc):
+        d = self.draft
+        try:
+            desc.interface_for(d.interface, d.integrator)
+        except FMUError as exc:
+            where = ("plant.interface" if d.interface else "plant.integrator") if (
+                d.interface or d.integrator) and "no binary" not in str(exc) else "plant.fmu"
+            raise ScenarioError(self.source, where, str(exc)) from None
+        mapping = tuple((n, t) for n, (_, t, _) in d.plant_map.items() if t != n)
+        units = tuple((n, u) for n, (_, _, u) in d.plant_map.items() if u is not None)
+        if d.interface or d.integrator or d.tolerance is not None or mapping or units:
+            scenario.plant_spec = PlantSpec(d.interface, d.integrator, d.tolerance, mapping, units)
+
+    # -- names against the FMU -------------------------------------------------
+
+    def plant_ref(self, desc, where, name, role, known=()):
+        """The FMU variable a (codesign or FMU) name stands for, checked for a
+        role: "parameter" (fixed or tunable), "input", "output" or None."""
+        entry = self.draft.plant_map.get(name)
+        target, unit = (entry[1], entry[2]) if entry else (None, None)
+        try:
+            ref = desc.resolve(name, target, unit)
+        except FMUError as exc:
+            reason = str(exc).replace(f"{desc.path}: ", "")
+            if not reason.startswith("no variable named"):
+                raise ScenarioError(self.source, where, reason) from None
+            if entry is not None:
+                raise ScenarioError(self.source, where, f"{name} is mapped to {target!r}, which the FMU does not "
+                                    f"have{_hint(target, desc.variables)}") from None
+            wanted = {"parameter": ("parameter",), "input": ("input",), "output": ("output",)}.get(role)
+            names = [n for n, v in desc.variables.items() if wanted is None or v.causality in wanted]
+            raise self.unknown(where, name, [*names, *self.draft.plant_map, *known]) from None
+        info = ref.info
+        label = name if info.name == name and ref.index is None else f"{name} (FMU variable {ref.fmu_name})"
+        if role == "parameter":
+            if info.causality != "parameter" or info.variability not in ("fixed", "tunable"):
+                extra = (" (FMI 3.0 structural parameters need configuration mode, which codesign does not use)"
+                         if info.causality == "structuralParameter" else "")
+                raise ScenarioError(self.source, where, f"{label} is a {info.variability} {info.causality}, "
+                                    f"not a settable parameter{extra}")
+        elif role == "input" and info.causality != "input":
+            raise ScenarioError(self.source, where, f"{label} has causality {info.causality!r}; the controller "
+                                "drives inputs (causality 'input')")
+        elif role == "output" and info.causality != "output":
+            raise ScenarioError(self.source, where, f"{label} has causality {info.causality!r}; a measurement "
+                                "must be an output of the FMU (causality 'output')")
+        if role is not None and info.type not in ("Real", "Float64", "Float32"):
+            raise ScenarioError(self.source, where, f"{label} is of type {info.type}; codesign sets and reads "
+                                "floating-point variables")
+        if role in ("input", "output") and not ref.scalar:
+            raise ScenarioError(self.source, where, f"{label} is an array of shape "
+                                f"{'x'.join(map(str, info.shape))}; name one element, e.g. {info.name}[1"
+                                f"{',1' * (len(info.shape) - 1)}]")
+        return ref
+
+    def check_fmu_range(self, ref, where, value):
+        """A typed value (or list of them for a whole array) -> internal, inside the declared range."""
+        info = ref.info
+        if isinstance(value, list):
+            if ref.scalar or len(value) != info.size:
+                raise ScenarioError(self.source, where, f"{ref.name} takes {1 if ref.scalar else info.size} "
+                                    f"value{'s' if not ref.scalar else ''}, got {len(value)}")
+            return [self.in_range(ref, f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
+        if not ref.scalar:
+            raise ScenarioError(self.source, where, f"{ref.name} is an array of {info.size} values: give a list "
+                                f"or one element ({info.name}[1{',1' * (len(info.shape) - 1)}])")
+        return self.in_range(ref, where, value)
+
+    def in_range(self, ref, where, value):
+        info, unit = ref.info, ref.unit
+        q = unit.to_internal(value)
+        f = unit.to_fmu(q)
+        if (info.min is not None and f < info.min) or (info.max is not None and f > info.max):
+            lo = "-inf" if info.min is None else f"{unit.from_internal(unit.from_fmu(info.min)):g}"
+            hi = "inf" if info.max is None else f"{unit.from_internal(unit.from_fmu(info.max)):g}"
+            shown = "" if unit.name in ("", "1") else f" {unit.name}"  # dimensionless: no unit
+            raise ScenarioError(self.source, where, f"{value:g}{shown} is outside the FMU's declared range "
+                                f"[{lo}, {hi}]{shown}")
+        return q
+
+    def set_plant(self, scenario, desc, where, name, value):
+        if name in self.broken_map:
+            return
+        d = self.draft
+        known = d.case.hint_names(d.case_draft, where.startswith("--set"))
+        ref = self.plant_ref(desc, where, name, "parameter", known)
+        key = (ref.info.value_reference, ref.index)
+        other = self.fmu_parameters.setdefault(key, name)
+        if other != name or (ref.index is None and ref.info.shape and
+                             any(k[0] == key[0] and k[1] is not None for k in self.fmu_parameters)):
+            raise ScenarioError(self.source, where, f"{name} sets the same FMU variable as {other} "
+                                f"({ref.fmu_name}); give it once")
+        scenario.plant[name] = self.check_fmu_range(ref, where, value)
+        scenario.plant_units[name] = (ref.unit.name, ref.unit.factor)
+
+    # -- the expression objective, the inner and outer loops -------------------
+
+    def build_objective(self, scenario, desc):
+        d = self.draft
+        where, text = d.expression
+        try:
+            aggregate, integrand = parse_objective(text)
+        except ExpressionError as exc:
+            raise ScenarioError(self.source, where, str(exc)) from None
+        internal, scope = self.case.expression_scope(scenario.control, scenario.controller)
+        unknown, problems = [], []
+
+        def resolve(name):
+            if name in internal or name in self.broken_map or name in self.bad_names:
+                return name
+            try:
+                self.plant_ref(desc, where, name, "output")
+            except ScenarioError as exc:
+                (unknown if "unknown name" in exc.reason else problems).append((name, exc.reason))
+            return name
+
+        try:
+            expr = compile_expression(integrand, resolve)
+        except ExpressionError as exc:
+            raise ScenarioError(self.source, where, str(exc)) from None
+        if unknown:
+            outputs = [n for n, v in desc.variables.items() if v.causality == "output"]
+            names = ", ".join(repr(n) for n, _ in unknown)
+            close = sorted({c for n, _ in unknown for c in difflib.get_close_matches(
+                n, [*outputs, *d.plant_map, *internal], n=3)})
+            raise ScenarioError(self.source, where, f"unknown name{'s' if len(unknown) > 1 else ''} {names}: an "
+                                f"objective may use {scope}" + (f"; did you mean {', '.join(close)}?" if close else ""))
+        if problems:
+            raise ScenarioError(self.source, where, "; ".join(reason for _, reason in problems))
+        if d.sense is None:
+            raise ScenarioError(self.source, "objective.sense", "an expression objective needs sense = \"min\" or "
+                                "\"max\"")
+        scenario.objective_spec = ObjectiveSpec(text, aggregate, integrand, d.sense, expr.names)
+
+    def build_adapter(self, scenario):
+        from .inner import build_adapter
+
+        inner = self.draft.inner
+        parameters = {n: self.adapted.get(n) if v is None else v for n, v in inner.parameters.items()}
+        if any(v is None for v in parameters.values()):
+            return  # a parameter that could not be converted: reported already
+        lo, hi, x0 = (tuple(v[i] for v in parameters.values()) for i in range(3))
+        guard = tuple((name, g_lo, g_hi) for name, (_, g_lo, g_hi) in inner.guard.items())
+        scenario.adapter = AdapterSpec(inner.strategy, tuple(parameters), lo, hi, x0, inner.settings,
+                                       inner.eval_seconds, inner.warmup, inner.settle, guard)
+        if inner.eval_seconds + inner.warmup + inner.settle >= self.draft.duration:
+            raise ScenarioError(self.source, "inner.eval_seconds", f"{inner.eval_seconds:g} s leaves no time to "
+                                f"adapt in a {self.draft.duration:g} s episode")
+        try:
+            build_adapter(scenario.adapter, scenario.sense, self.draft.dt)  # checks the settings now
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(self.source, "inner.settings", str(exc)) from None
+
+    def check_guard(self, scenario, desc, where, name):
+        from .inner import STRATEGIES
+
+        if scenario.adapter is not None and not hasattr(STRATEGIES[scenario.adapter.kind], "avoid"):
+            raise ScenarioError(self.source, where, f"{scenario.adapter.kind} has no design space to leave a point "
+                                "out of; a guard needs rgp or entropy_doe")
+        if desc is not None and name not in self.broken_map:
+            self.plant_ref(desc, where, name, "output")
+
+    def build_design(self, scenario, desc):
+        d = self.draft
+        names, kinds, lower, upper, units = [], [], [], [], []
+        adapted = scenario.adapter.names if scenario.adapter else tuple(d.inner.parameters if d.inner else ())
+        specs = scenario.controller_specs
+        for name, (where, lo, hi) in d.design_typed.items():
+            spec = specs.get(name) if d.case.is_controller_parameter(d.case_draft, name) else None
+            try:
+                if spec is not None:
+                    if name in adapted:
+                        raise ScenarioError(self.source, where, f"{name} is adapted by the inner loop "
+                                            "([inner.parameters]); a design variable is held fixed in each episode")
+                    bounds = [spec.checked_si(self.source, where, v) for v in (lo, hi)]
+                    unit = (spec.unit, spec.factor)
+                    kinds.append("controller")
+                else:
+                    if name in self.broken_map:
+                        continue
+                    ref = self.plant_ref(desc, where, name, "parameter", list(specs))
+                    bounds = [self.check_fmu_range(ref, where, v) for v in (lo, hi)]
+                    unit = (ref.unit.name, ref.unit.factor)
+                    kinds.append("plant")
+                    if name not in scenario.plant and (ref.info.name != name or ref.index is not None
+                                                       or not ref.unit.identity):
+                        # the nominal design in codesign's units (the FMU's start is in its own)
+                        start = ref.start()
+                        if start is None:
+                            raise ScenarioError(self.source, where, f"{name}: the FMU declares no start value; "
+                                                "give the nominal value in [plant.parameters]")
+                        scenario.plant[name] = start
+                        scenario.plant_units[name] = unit
+            except ScenarioError as exc:
+                self.errors.extend(exc.errors)
+                if len(kinds) > len(names):
+                    kinds.pop()
+                continue
+            names.append(name)
+            lower.append(bounds[0])
+            upper.append(bounds[1])
+            units.append(unit)
+        if len(names) == len(d.design_typed):
+            scenario.design = DesignSpace(tuple(names), tuple(kinds), tuple(lower), tuple(upper), tuple(units))
+
+    def check_outer_settings(self, scenario):
+        from .outer import CandidateSet, make_strategy
+
+        outer = scenario.outer = self.draft.outer
+        if scenario.design is None:
+            return
+        space = scenario.design
+        try:
+            candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
+        except ValueError as exc:
+            raise ScenarioError(self.source, "outer.points_per_axis", str(exc)) from None
+        if outer.batch_size > len(candidates.points):
+            raise ScenarioError(self.source, "outer.batch_size", f"{outer.batch_size} exceeds the "
+                                f"{len(candidates.points)} candidate designs; raise outer.points_per_axis")
+        try:
+            make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(self.source, "outer.settings", str(exc)) from None
