@@ -11,6 +11,10 @@ import difflib
 
 from .errors import CodesignError, FMUError, ScenarioError
 from .expression import ExpressionError, compile_expression, parse_objective
+from .inner import STRATEGIES as INNER_STRATEGIES
+from .inner import build_adapter
+from .modeldesc import describe_fmu
+from .outer import CandidateSet, make_strategy
 from .specs import AdapterSpec, DesignSpace, ObjectiveSpec, PlantSpec
 
 __all__ = ["Binder"]
@@ -90,8 +94,6 @@ class Binder:
             self.errors.append(ScenarioError(self.source, "outer", "a [design] table needs an [outer] loop "
                                              "(strategy = 'gp_bo' or 'g_optimal')"))
     def describe(self, scenario):
-        from .modeldesc import describe_fmu
-
         try:
             return describe_fmu(scenario.fmu_path())
         except CodesignError as exc:
@@ -232,8 +234,6 @@ class Binder:
         scenario.objective_spec = ObjectiveSpec(text, aggregate, integrand, d.sense, expr.names)
 
     def build_adapter(self, scenario):
-        from .inner import build_adapter
-
         inner = self.draft.inner
         parameters = {n: self.adapted.get(n) if v is None else v for n, v in inner.parameters.items()}
         if any(v is None for v in parameters.values()):
@@ -251,9 +251,7 @@ class Binder:
             raise ScenarioError(self.source, "inner.settings", str(exc)) from None
 
     def check_guard(self, scenario, desc, where, name):
-        from .inner import STRATEGIES
-
-        if scenario.adapter is not None and not hasattr(STRATEGIES[scenario.adapter.kind], "avoid"):
+        if scenario.adapter is not None and not hasattr(INNER_STRATEGIES[scenario.adapter.kind], "avoid"):
             raise ScenarioError(self.source, where, f"{scenario.adapter.kind} has no design space to leave a point "
                                 "out of; a guard needs rgp or entropy_doe")
         if desc is not None and name not in self.broken_map:
@@ -303,8 +301,6 @@ class Binder:
             scenario.design = DesignSpace(tuple(names), tuple(kinds), tuple(lower), tuple(upper), tuple(units))
 
     def check_outer_settings(self, scenario):
-        from .outer import CandidateSet, make_strategy
-
         outer = scenario.outer = self.draft.outer
         if scenario.design is None:
             return

@@ -20,6 +20,8 @@ import numpy as np
 from .cases import case_of
 from .errors import SimulationError
 from .inner import build_adapter, flatness
+from .modeldesc import describe_fmu
+from .plant import FMUPlant
 from .specs import EpisodeConfig
 
 __all__ = ["EpisodeResult", "make_objective", "episode_outcome", "run_episode", "run_episode_on"]
@@ -268,8 +270,6 @@ def _plant_for(fmu_path, outputs, inputs, spec=None):
     """This process's FMUPlant for an FMU, its inputs and outputs and how to
     open it, instantiated once and reused with reset() by every later
     episode."""
-    from .plant import FMUPlant
-
     key = (str(fmu_path), tuple(inputs), tuple(outputs), spec)
     plant = _PLANTS.get(key)
     if plant is None:
@@ -281,8 +281,6 @@ def _plant_for(fmu_path, outputs, inputs, spec=None):
 def _available(fmu_path, names, spec):
     """The names the FMU can output (a vendor FMU may lack some optional
     outputs, such as a trace's)."""
-    from .modeldesc import describe_fmu
-
     desc = describe_fmu(fmu_path)
     mapping = dict(spec.name_map) if spec is not None else {}
     out = []

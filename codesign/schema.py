@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 from .cases import CASES, case_for_scenario
 from .errors import ScenarioError
+from .inner import STRATEGIES as INNER_STRATEGIES
+from .outer import STRATEGIES as OUTER_STRATEGIES
 from .sense import SENSES
 from .specs import INTEGRATORS, INTERFACES, OuterSpec
 
@@ -289,11 +291,10 @@ class Reader:
         self.draft.design_typed[name] = (where, lo, hi)
 
     def read_outer(self, outer):
-        from .outer import STRATEGIES
-
         strategy = outer.get("strategy")
-        if strategy not in STRATEGIES:
-            raise ScenarioError(self.source, "outer.strategy", f"{strategy!r} is not one of {', '.join(STRATEGIES)}")
+        if strategy not in OUTER_STRATEGIES:
+            raise ScenarioError(self.source, "outer.strategy",
+                                f"{strategy!r} is not one of {', '.join(OUTER_STRATEGIES)}")
         spec = OuterSpec(strategy)
         for name, (kind, check) in OUTER_FIELDS.items():
             if name in outer:
@@ -320,11 +321,10 @@ class Reader:
         return value
 
     def read_inner(self, table):
-        from .inner import STRATEGIES
-
         strategy = table.get("strategy")
-        if strategy not in STRATEGIES:
-            raise ScenarioError(self.source, "inner.strategy", f"{strategy!r} is not one of {', '.join(STRATEGIES)}")
+        if strategy not in INNER_STRATEGIES:
+            raise ScenarioError(self.source, "inner.strategy",
+                                f"{strategy!r} is not one of {', '.join(INNER_STRATEGIES)}")
         inner = self.draft.inner = Inner(strategy)
         for key, negative_ok in (("eval_seconds", False), ("warmup", True), ("settle", True)):
             if key in table:

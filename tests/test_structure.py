@@ -2,6 +2,7 @@
 module's private name, the imports form no cycle (module-level and those
 inside functions alike), and the core modules name no case."""
 import ast
+import functools
 import pathlib
 
 import pytest
@@ -41,6 +42,11 @@ def _resolve(importer, is_package, node):
 
 
 def _imports():
+    return _imports_of(PACKAGE)
+
+
+@functools.lru_cache(maxsize=None)
+def _imports_of(package):
     """module -> [(line, imported module, names)] over every import statement."""
     modules = _modules()
     out = {}
