@@ -253,6 +253,13 @@ def _run_study(args, store, scenario):
         objective = best.get("objective")
         print("\nbest design: " + ", ".join(f"{n} = {v:.5g}" for n, v in values.items())
               + (f"; J = {objective:.6g}" if objective is not None else ""))
+    observed = result.get("best_observed")
+    if observed:
+        print("best observed: " + ", ".join(f"{n} = {v:.5g}" for n, v in {**observed["design"],
+                                                                          **observed["controller"]}.items())
+              + f"; J = {observed['J']:.6g} (iteration {observed['iteration']})")
+    for warning in result.get("warnings", ()):
+        print(f"codesign {args.command}: warning: {warning}", file=sys.stderr)
     e = result["episodes"]
     print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['error'] + e['crashed']} crashed), "
           f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.path}")

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .replay import (CaseTrace, InnerTrace, OuterIteration, ReplayError, inner_record, replay_noise_model,
-                     replay_outer, trace_comparison, trace_inner)
+from .replay import (CaseTrace, InnerTrace, OuterIteration, ReplayError, confirmation_trace, inner_record,
+                     replay_noise_model, replay_outer, trace_comparison, trace_inner)
 from .rundir import StudyRun
 
 __all__ = ["FigureError", "FigureInfo", "read_pareto", "plot_response_surfaces", "plot_inner_exploration",
            "plot_inner_surfaces", "plot_rgp_comparison", "plot_pareto", "plot_case_series", "plot_flight_paths",
-           "plot_attitude", "render_figures", "default_pareto", "choose_times", "objective_label",
+           "plot_attitude", "plot_traces", "render_figures", "default_pareto", "choose_times", "objective_label",
            "instantaneous_label", "FIGURE_DPI"]
 
 log = logging.getLogger(__name__)
@@ -109,22 +109,25 @@ def _label(name, unit=None):
 
 
 def objective_label(scenario_or_kind, short=False):
-    """Axis label of the study's index J with its equation and unit."""
+    """Axis label of the study's index J with its equation and unit (an
+    expression objective's text when a scenario is given)."""
     kind = scenario_or_kind if isinstance(scenario_or_kind, str) else scenario_or_kind.objective
     if kind == "quality_of_flight":
         return "J, quality of flight (eq 22, s)" if short else "J, quality of flight (eq 22, s); lower is better"
     if kind == "power_factor":
         return ("J, mean power factor (eq 24, –)" if short else
                 "J, mean power factor (eq 24, –); higher is better")
-    return "J (expression objective)"
+    spec = None if isinstance(scenario_or_kind, str) else scenario_or_kind.objective_spec
+    return f"J = {spec.text}" if spec is not None else "J (expression objective)"
 
 
-def instantaneous_label(kind):
+def instantaneous_label(kind, integrand=""):
+    """Label of the instantaneous index J_inst (an expression's integrand when given)."""
     if kind == "quality_of_flight":
         return r"$J_\mathrm{inst} = k_1\Phi^2 + k_2\psi^2 + k_3\phi^2$ (eq 21, –)"
     if kind == "power_factor":
         return r"$J_\mathrm{inst}$, power factor (eq 23, –)"
-    return r"$J_\mathrm{inst}$"
+    return r"$J_\mathrm{inst}$" + (f" = {integrand}" if integrand else "")
 
 
 def _cmap(sense):
@@ -464,7 +467,7 @@ def plot_inner_surfaces(trace: InnerTrace, picks=None):
             ax.fill_between(x, mean - trace.k_conf * sd, mean + trace.k_conf * sd, color=cm(1.0), alpha=0.15,
                             label=f"+- {trace.k_conf:g} sd at t = {t:.0f} s")
         ax.set_xlabel(_label(trace.names[0], trace.units[0]))
-        ax.set_ylabel("mean of " + instantaneous_label(_objective_kind(trace)))
+        ax.set_ylabel("mean of " + _instantaneous(trace))
         ax.legend(fontsize=8, title="solid: reduced space; dotted: rejected", title_fontsize=8)
         fig.suptitle(f"{_inner_title(trace)}: mean function over the reduced space", fontsize=10)
         return fig
@@ -487,7 +490,7 @@ def plot_inner_surfaces(trace: InnerTrace, picks=None):
         ax.set_xlabel(_label(trace.names[0], trace.units[0]))
         ax.set_ylabel(_label(trace.names[1], trace.units[1]))
     from matplotlib.lines import Line2D
-    fig.colorbar(cs, ax=axes, label="RGP mean of " + instantaneous_label(_objective_kind(trace)), shrink=0.9)
+    fig.colorbar(cs, ax=axes, label="RGP mean of " + _instantaneous(trace), shrink=0.9)
     fig.legend(handles=[Line2D([], [], color="white", lw=1.0, path_effects=outline, label="commanded path so far"),
                         Line2D([], [], ls="", marker="o", color="#d62728", mec="white", label="commanded now"),
                         _proxy_rejected()], loc="outside lower center", ncols=3, fontsize=8, frameon=False)
@@ -495,8 +498,13 @@ def plot_inner_surfaces(trace: InnerTrace, picks=None):
     return fig
 
 
-def _objective_kind(trace):
-    return "quality_of_flight" if trace.sense == "min" else "power_factor"
+def _instantaneous(trace, plain=False):
+    """The J_inst label of an inner trace; a trace without its objective (made by hand) is the BAT's by its sense.
+    ``plain``: an expression's label without mathtext (for captions)."""
+    kind = trace.objective or ("quality_of_flight" if trace.sense == "min" else "power_factor")
+    if plain and kind == "expression":
+        return "J_inst" + (f" = {trace.integrand}" if trace.integrand else "")
+    return instantaneous_label(kind, trace.integrand)
 
 
 def plot_rgp_comparison(trace: InnerTrace):
@@ -527,13 +535,13 @@ def plot_rgp_comparison(trace: InnerTrace):
     ax.set_ylim(ymin - pad, ymax + pad)
     ax.set_xlim(trace.lower[0], trace.upper[0])
     ax.set_xlabel(_label(trace.names[0], trace.units[0]))
-    ax.set_ylabel(instantaneous_label(_objective_kind(trace)))
+    ax.set_ylabel(_instantaneous(trace))
     note = ""
     if trace.settings.get("average_window"):
-        note = f"; the filters saw {trace.settings['average_window']:g} s block means"
+        note = f";\nthe filters saw {trace.settings['average_window']:g} s block means"  # a line of its own: fits
     ax.legend(fontsize=8, loc="best", framealpha=0.9)
-    fig.suptitle(f"{_inner_title(trace)}:\nmean functions at t_c = {t:.0f} s against the raw index{note} "
-                 "(y axis clipped to 1-99 % of the samples)", fontsize=10)
+    fig.suptitle(f"{_inner_title(trace)}:\nmean functions at t_c = {t:.0f} s against the raw index "
+                 f"(y axis clipped to 1-99 % of the samples){note}", fontsize=10)
     return fig
 
 
@@ -689,6 +697,52 @@ def plot_attitude(cases: list[CaseTrace], seconds=30.0):
     return fig
 
 
+def plot_traces(cases: list[CaseTrace], confirmation: CaseTrace | None = None):
+    """Every plant input and output against time, one row per signal: the
+    confirmation episode (left) and the Table 16 episodes overlaid (right),
+    each with its evaluation window shaded.  Any case; values as the trace
+    holds them (the plant's internal units)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    columns = ([("confirmation", [confirmation])] if confirmation is not None else []) + \
+        ([("table16", list(cases))] if cases else [])
+    if not columns:
+        raise FigureError("no traced episode")
+    first = columns[0][1][0]
+    roles = [("input", n) for n in first.inputs] + [("output", n) for n in first.outputs]
+    if not roles:
+        raise FigureError("the traces hold no plant input or output")
+    fig = _figure(5.4 * len(columns) + 1.2, 1.7 * len(roles) + 1.9)
+    axes = fig.subplots(len(roles), len(columns), sharex="col", sharey="row", squeeze=False)
+    handles = []
+    for j, (what, traces) in enumerate(columns):
+        for i, (role, name) in enumerate(roles):
+            ax = axes[i, j]
+            ax.axvspan(*traces[0].window, color="#fdd49e", alpha=0.45, lw=0)
+            for k, c in enumerate(traces):
+                if name in c.names and c.trace.size:
+                    colour = "#2ca02c" if what == "confirmation" else _case_colour(c.case, k)
+                    ax.plot(c.column("time"), c.column(name), color=colour, lw=0.9)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_ylabel(f"{role}\n" + _label(name, first.signal_units.get(name)), fontsize=9)
+        axes[-1, j].set_xlabel("time (s)")
+        if what == "confirmation":
+            c = traces[0]
+            axes[0, j].set_title(c.case + (f", J = {c.J:.4g}" if c.J is not None else ""), fontsize=9)
+        else:
+            axes[0, j].set_title("Table 16 designs at fixed parameters", fontsize=9)
+        colours = ["#2ca02c"] if what == "confirmation" else [_case_colour(c.case, k) for k, c in enumerate(traces)]
+        handles += [Line2D([], [], color=colour, lw=1.5, label=f"{c.case}: {_case_params(c, with_J=True)}")
+                    for colour, c in zip(colours, traces)]
+    handles.append(Patch(color="#fdd49e", alpha=0.6, label="evaluation window (J is taken over it)"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=2 if len(columns) > 1 else 1, fontsize=8,
+               frameon=False)
+    fig.suptitle("Plant inputs and outputs against time", fontsize=10)
+    return fig
+
+
 # =========================================================================== all of them
 
 @dataclass
@@ -712,6 +766,28 @@ def default_pareto(run: StudyRun):
     if repo.is_file() and run.scenario is not None and run.scenario.mode == "stationary":
         return repo
     return None
+
+
+def _draw_traces(run, inner, cases, save, attempt, say):
+    """The inputs-and-outputs figure of a study that does not fly the BAT (whose flights have figures of their
+    own): the confirmation episode (from the inner-loop rerun when there is one) and the Table 16 episodes."""
+    confirmation = None
+    if run.episodes_of("confirm"):
+        if inner is None or inner.role != "confirm":
+            say("rerunning the confirmation episode with a trace")
+        confirmation = attempt("confirmation trace", lambda: confirmation_trace(run, inner))
+    if confirmation is None and not cases:
+        return
+    parts = ["Every plant input and output the episodes exchange with the FMU (the scenario's names; values in "
+             "the plant's internal units, SI unless a unit is typed) against time, one row per signal."]
+    if confirmation is not None:
+        parts.append(("Left" if cases else "The episode") + ": the confirmation episode at the final design.")
+    if cases:
+        parts.append(("Right" if confirmation is not None else "The episodes")
+                     + ": the Table 16 designs at fixed parameters, overlaid.")
+    parts.append("Orange: the evaluation window over which J is taken.")
+    attempt("traces", lambda: save("trace", plot_traces(cases or [], confirmation),
+                                   "Plant inputs and outputs against time", " ".join(parts), ""))
 
 
 def render_figures(run: StudyRun, out_dir, rerun=True, pareto=None, say=None) -> list[FigureInfo]:
@@ -790,7 +866,7 @@ def render_figures(run: StudyRun, out_dir, rerun=True, pareto=None, say=None) ->
         attempt("inner surfaces", lambda: save(
             "inner_surfaces", plot_inner_surfaces(trace), "Reduced controller space at chosen times",
             "The adapter's mean function of the instantaneous index "
-            f"({instantaneous_label(_objective_kind(trace))}) over its reduced space at four times of the "
+            f"({_instantaneous(trace, plain=True)}) over its reduced space at four times of the "
             "adaptation (the last at the freeze time t_c); rejected parameters hatched (2D) or dotted (1D).",
             "Fig 21, 28"))
         if d == 1 and trace.kind == "rgp":
@@ -811,16 +887,17 @@ def render_figures(run: StudyRun, out_dir, rerun=True, pareto=None, say=None) ->
             f"threshold (labels; eps_ES for extremum seeking, eps_R of eq 84 for RGP-C), from {pareto} "
             "(bench/pareto.py), not from this run.", "Fig 18, 22"))
     cases = None
-    generic = scenario is not None and scenario.control.case != "bat_flight"
-    if generic and (run.result or {}).get("table16"):
-        run.notes.append("the time-series and flight-path figures are drawn for the BAT flight controller only")
-    elif rerun and run.can_rerun and (run.result or {}).get("table16"):
+    if rerun and run.can_rerun and (run.result or {}).get("table16"):
         say("rerunning the Table 16 episodes with traces")
         cases = attempt("Table 16 traces", lambda: trace_comparison(run))
         if cases:
             bad = [c.case for c in cases if not c.reproduced]
             if bad:
                 run.notes.append(f"the rerun Table 16 episodes differ from the store for: {', '.join(bad)}")
+    if scenario is None or scenario.control.case != "bat_flight":
+        if rerun and run.can_rerun:
+            _draw_traces(run, trace, cases, save, attempt, say)
+        return figures
     if cases:
         if scenario.objective == "power_factor":
             attempt("power factor", lambda: save(

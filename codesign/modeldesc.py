@@ -26,15 +26,20 @@ from .specs import INTEGRATORS, INTERFACES
 from .units import TypedUnit, typed_unit, unit_table
 
 __all__ = ["VariableInfo", "VariableRef", "ModelFile", "FMUDescription", "open_model_description",
-           "read_variables", "describe_fmu", "resolve_name", "FLOAT64_TYPES", "FLOAT_TYPES"]
+           "read_variables", "describe_fmu", "resolve_name", "FLOAT64_TYPES", "FLOAT_TYPES", "INTEGER_TYPES",
+           "SCHEDULED_EXECUTION_ONLY"]
 
 # Variable types a float64 buffer holds (FMI 2.0 Real, FMI 3.0 Float64) and
 # the ones that can be set and read by name (also FMI 3.0 Float32).
 FLOAT64_TYPES = ("Real", "Float64")
 FLOAT_TYPES = FLOAT64_TYPES + ("Float32",)
+# Integer variable types (FMI 2.0 Integer, FMI 3.0 Int8 ... UInt64)
+INTEGER_TYPES = ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 # Variable types whose start, min and max are numbers (FMI 2.0 and 3.0)
-_NUMERIC_TYPES = frozenset(("Real", "Integer", "Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32",
-                            "UInt32", "Int64", "UInt64"))
+_NUMERIC_TYPES = frozenset(FLOAT_TYPES + INTEGER_TYPES)
+# An FMI 3.0 FMU whose one interface is ScheduledExecution (inspect and the plant say it alike)
+SCHEDULED_EXECUTION_ONLY = ("declares only scheduled execution (FMI 3.0), which codesign cannot run "
+                            "(it runs co-simulation and model exchange)")
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\s*\d+\s*(?:,\s*\d+\s*)*)\]$")
 
 
@@ -154,6 +159,7 @@ class ModelFile:
     names: list
     xml: bytes | None = None
     warnings: tuple = ()
+    unsigned_bounds: Mapping | None = None  # value reference -> (min, max) of FMI 3.0 UInt* variables, as written
 
     @property
     def binary_folders(self) -> list:
@@ -169,7 +175,7 @@ class ModelFile:
         out = []
         for v in self.md.modelVariables:
             try:
-                out.append(_variable_info(self.md, v, strict))
+                out.append(_variable_info(self.md, v, strict, (self.unsigned_bounds or {}).get(v.valueReference)))
             except ValueError as exc:
                 raise FMUError(f"{self.path}: {v.name}: {exc}") from None
         return out
@@ -220,9 +226,22 @@ def open_model_description(path, inspect: bool = False) -> ModelFile:
                         raise _unreadable(path, zf, exc) from None
                 if inspect:
                     xml = zf.read("modelDescription.xml")
+                unsigned = _unsigned_bounds(zf, md)
         except zipfile.BadZipFile as exc:
             raise FMUError(f"{path}: not an FMU: damaged zip archive ({exc})") from None
-    return ModelFile(path, md, names, xml, tuple(warnings))
+    return ModelFile(path, md, names, xml, tuple(warnings), unsigned)
+
+
+def _unsigned_bounds(zf, md) -> dict:
+    """min and max as written of the FMI 3.0 UInt8 ... UInt64 variables, by value reference: fmpy's reader
+    (0.3.32) leaves them out."""
+    if not any(v.type.startswith("UInt") for v in md.modelVariables):
+        return {}
+    from lxml import etree
+
+    root = etree.fromstring(zf.read("modelDescription.xml"))
+    return {int(e.get("valueReference")): (e.get("min"), e.get("max")) for e in root.iterfind("ModelVariables/*")
+            if isinstance(e.tag, str) and e.tag.startswith("UInt") and e.get("valueReference") is not None}
 
 
 def _unreadable(path, zf, exc) -> FMUError:
@@ -252,14 +271,15 @@ def _number(text):
     return None if text is None or text == "" else float(text)
 
 
-def _variable_info(md, v, strict: bool = True) -> VariableInfo:
+def _variable_info(md, v, strict: bool = True, own_bounds=None) -> VariableInfo:
+    own_min, own_max = (v.min, v.max) if own_bounds is None else own_bounds
     declared = v.declaredType
     if declared is None:
-        unit, display, lo_text, hi_text = v.unit or None, v.displayUnit or None, v.min, v.max
+        unit, display, lo_text, hi_text = v.unit or None, v.displayUnit or None, own_min, own_max
     else:  # the declared type's attributes unless the variable has its own
         unit, display = v.unit or declared.unit, v.displayUnit or declared.displayUnit
-        lo_text = getattr(declared, "min", None) if v.min is None else v.min
-        hi_text = getattr(declared, "max", None) if v.max is None else v.max
+        lo_text = getattr(declared, "min", None) if own_min is None else own_min
+        hi_text = getattr(declared, "max", None) if own_max is None else own_max
     shape = tuple(v.shape or ())
     dims = () if not v.dimensions else tuple(
         d.start if d.start is not None else d.variable.name if d.variable is not None else f"vr {d.valueReference}"
@@ -330,9 +350,13 @@ class FMUDescription:
         chosen = interface or ("model_exchange" if integrator else "co_simulation")
         if chosen not in self.interfaces:
             if chosen == "co_simulation":
-                hint = ("the FMU supports model exchange only: choose an integrator in the scenario "
-                        "([plant] interface = \"model_exchange\" and integrator = \"cvode\")"
-                        if "model_exchange" in self.interfaces else "the FMU declares neither interface")
+                if "model_exchange" in self.interfaces:
+                    hint = ("the FMU supports model exchange only: choose an integrator in the scenario "
+                            "([plant] interface = \"model_exchange\" and integrator = \"cvode\")")
+                elif getattr(self.model_description, "scheduledExecution", None) is not None:
+                    hint = f"the FMU {SCHEDULED_EXECUTION_ONLY}"
+                else:
+                    hint = "the FMU declares neither interface"
                 raise FMUError(f"{self.path}: co-simulation required but the FMU has no co-simulation "
                                f"interface; {hint}")
             raise FMUError(f"{self.path}: model exchange requested but the FMU has no model-exchange interface "

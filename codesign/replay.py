@@ -12,7 +12,9 @@ outer loop's decisions and the episodes behind the figures.
   episode's ``wrap_adapter`` hook): the commanded parameters, J_inst, and the
   adapter's mean, variance and reduced mask over time.
 - :func:`trace_comparison` reruns the Table 16 episodes
-  (:func:`~codesign.study.comparison_cases`) with traces.
+  (:func:`~codesign.study.comparison_cases`) with traces, and
+  :func:`confirmation_trace` gives the confirmation episode's trace in the
+  same form (every plant input and output against time, any case).
 - :func:`replay_noise_model` feeds the recorded observations to an RGP
   adapter with the other noise model (Fig 17).
 
@@ -27,13 +29,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .cases import case_of
 from .episode import run_episode_on
-from .errors import CodesignError
+from .errors import CodesignError, FMUError
+from .modeldesc import describe_fmu
 from .rundir import StudyRun
 from .study import comparison_cases, episode_config, outer_strategy, tell_results, update_strategy
+from .units import internal_unit
 
 __all__ = ["ReplayError", "OuterIteration", "InnerTrace", "CaseTrace", "replay_outer", "trace_inner",
-           "trace_comparison", "replay_noise_model", "inner_record"]
+           "trace_comparison", "confirmation_trace", "replay_noise_model", "inner_record"]
 
 log = logging.getLogger(__name__)
 
@@ -206,6 +211,11 @@ class InnerTrace:
     warmup : s
     J : float
         The rerun's index; ``stored_J`` the store's (equal when reproduced).
+    objective : the scenario's index ("quality_of_flight", "power_factor",
+        "expression"; "" for data made by hand: the sense tells the BAT's)
+    integrand : an expression objective's integrand (what J_inst is), or ""
+    inputs, outputs : the plant inputs and outputs among ``trace_names``
+    signal_units : name -> unit of their values in the trace ("" for none)
     """
 
     role: str
@@ -234,6 +244,11 @@ class InnerTrace:
     sense: str
     settings: dict
     k_conf: float = 1.96
+    objective: str = ""
+    integrand: str = ""
+    inputs: tuple = ()
+    outputs: tuple = ()
+    signal_units: dict = field(default_factory=dict)
 
     @property
     def reproduced(self):
@@ -262,8 +277,6 @@ def trace_inner(run: StudyRun, record=None, trace_every=4, snapshot_every=2.0) -
     scenario = _rerunnable(run)
     if scenario.adapter is None:
         raise ReplayError("the study has no inner loop (its controller is fixed in each episode)")
-    if scenario.control.case != "bat_flight":
-        raise ReplayError("inner-loop traces are drawn for the BAT flight controller only")
     record = record or inner_record(run)
     if record is None:
         raise ReplayError("no successful adaptive episode in the store to rerun")
@@ -295,9 +308,10 @@ def trace_inner(run: StudyRun, record=None, trace_every=4, snapshot_every=2.0) -
     if not result.ok:
         window = (math.nan, math.nan)
     else:
-        settle = float(getattr(spec, "settle", 0.0))  # seconds between t_c and the evaluation window
-        window = (t_c + settle, t_c + settle + spec.eval_seconds) if t_c is not None else config.window_bounds()
+        window = _adaptive_window(spec, result, t_c) if t_c is not None else config.window_bounds()
     best = np.array([result.controller.get(n, math.nan) for n in spec.names]) / factors
+    inputs, outputs = _signals(result, config)
+    objective = scenario.objective_spec
     return InnerTrace(
         role=record.role, design=scenario.design.typed(record.design), kind=spec.kind, names=tuple(spec.names),
         units=tuple(specs[n].unit for n in spec.names), factors=factors,
@@ -307,7 +321,48 @@ def trace_inner(run: StudyRun, record=None, trace_every=4, snapshot_every=2.0) -
         points_per_dim=None if ppd is None else np.asarray(ppd), t_c=t_c,
         converged=result.convergence_time is not None, best=best, trace_names=tuple(result.trace_names),
         trace=trace, window=window, warmup=spec.warmup, J=result.J, stored_J=record.J, sense=scenario.sense,
-        settings=dict(spec.settings), k_conf=float(spec.settings.get("k_conf", 1.96)))
+        settings=dict(spec.settings), k_conf=float(spec.settings.get("k_conf", 1.96)), objective=scenario.objective,
+        integrand=objective.integrand if objective is not None else "", inputs=inputs, outputs=outputs,
+        signal_units=_signal_units(scenario, inputs + outputs))
+
+
+def _adaptive_window(spec, result, t_c=None):
+    """The evaluation window of an adaptive episode (eq 51): from t_c (default the convergence time) plus the
+    settle time; an episode frozen without converging ends with its window."""
+    t_c = result.convergence_time if t_c is None else t_c
+    if t_c is None:
+        return result.simulated_seconds - spec.eval_seconds, result.simulated_seconds
+    settle = float(getattr(spec, "settle", 0.0))  # seconds between t_c and the evaluation window
+    return t_c + settle, t_c + settle + spec.eval_seconds
+
+
+def _signals(result, config):
+    """(plant inputs, plant outputs) among an episode's trace names: time, the
+    inputs, the outputs, then the adapted parameters."""
+    n_inputs = len(case_of(config.control).plant_inputs(config.control))
+    n_adapted = len(config.adapter.names) if config.adapter is not None else 0
+    names = tuple(result.trace_names[1:len(result.trace_names) - n_adapted])
+    return names[:n_inputs], names[n_inputs:]
+
+
+def _signal_units(scenario, names):
+    """name -> unit of the internal values a trace holds ("" where the FMU
+    declares none; names the FMU does not resolve are left out)."""
+    try:
+        desc = describe_fmu(scenario.fmu_path())
+    except FMUError:
+        return {}
+    spec = scenario.plant_spec
+    name_map = dict(spec.name_map) if spec is not None else {}
+    typed = dict(spec.units) if spec is not None else {}
+    units = {}
+    for name in names:
+        try:
+            ref = desc.resolve(name, name_map.get(name), typed.get(name))
+        except FMUError:
+            continue
+        units[name] = internal_unit(ref.unit, desc.units)
+    return units
 
 
 def _rerunnable(run):
@@ -356,7 +411,16 @@ def _dt(trace):
 
 @dataclass
 class CaseTrace:
-    """A fixed-parameter episode of the Table 16 comparison, rerun with a trace."""
+    """An episode rerun with a trace: a fixed-parameter episode of the Table
+    16 comparison, or the confirmation episode (:func:`confirmation_trace`).
+
+    plant, controller : the episode's parameters as typed; ``units`` theirs
+    names, trace : the trace's columns (time first) and samples
+    window : (start, end) of the evaluation window, s
+    weights : the BAT's k1-k3 (eq 21), () for other cases
+    inputs, outputs : the plant inputs and outputs among ``names``
+    signal_units : name -> unit of their values in the trace ("" for none)
+    """
 
     case: str
     plant: dict
@@ -369,6 +433,9 @@ class CaseTrace:
     J: float | None
     stored_J: float | None
     units: dict = field(default_factory=dict)
+    inputs: tuple = ()
+    outputs: tuple = ()
+    signal_units: dict = field(default_factory=dict)
 
     def column(self, name):
         return self.trace[:, self.names.index(name)]
@@ -400,10 +467,47 @@ def trace_comparison(run: StudyRun, trace_every=2) -> list[CaseTrace]:
         config = episode_config(scenario, record.design, None, cases[slot][2], adaptive=False)
         config.trace_every = int(trace_every)
         result = run_episode_on(fmu, config)
-        trace = np.array(result.trace, dtype=float) if result.trace else np.zeros((0, len(result.trace_names)))
         units = {n: u[0] for n, u in zip(scenario.design.names, scenario.design.units)}
         units.update({n: specs[n].unit for n in row["controller"]})
-        out.append(CaseTrace(row["case"], row["plant"], row["controller"], tuple(result.trace_names), trace,
-                             config.window_bounds(), tuple(config.control.weights), config.control.objective, result.J, record.J,
-                             units))
+        out.append(_case_trace(scenario, row["case"], row["plant"], row["controller"], units, config, result,
+                               config.window_bounds(), record.J))
     return out
+
+
+def _case_trace(scenario, case, plant, controller, units, config, result, window, stored_J):
+    trace = np.array(result.trace, dtype=float) if result.trace else np.zeros((0, len(result.trace_names)))
+    weights = case_of(config.control).objective_details(config.control).get("weights", {})
+    inputs, outputs = _signals(result, config)
+    return CaseTrace(case, plant, controller, tuple(result.trace_names), trace, window, tuple(weights.values()),
+                     scenario.objective, result.J, stored_J, units, inputs, outputs,
+                     _signal_units(scenario, inputs + outputs))
+
+
+def confirmation_trace(run: StudyRun, inner: InnerTrace | None = None, trace_every=4) -> CaseTrace:
+    """The confirmation episode with its trace, as a :class:`CaseTrace`.
+
+    From ``inner`` (a :func:`trace_inner` rerun of the confirmation episode:
+    no second rerun) when given, else the stored confirmation episode rerun
+    (adaptive with its seed when the study has an inner loop)."""
+    scenario = _rerunnable(run)
+    label = "confirmation episode" + (" (adaptive)" if scenario.adapter is not None else "")
+    design_units = {n: u[0] for n, u in zip(scenario.design.names, scenario.design.units)}
+    if inner is not None and inner.role == "confirm":
+        units = {**design_units, **dict(zip(inner.names, inner.units))}
+        return CaseTrace(label, dict(inner.design), dict(zip(inner.names, (float(v) for v in inner.best))),
+                         inner.trace_names, inner.trace, inner.window, (), inner.objective, inner.J, inner.stored_J,
+                         units, inner.inputs, inner.outputs, inner.signal_units)
+    confirm = [r for r in run.episodes_of("confirm") if r.ok]
+    if not confirm:
+        raise ReplayError("no successful confirmation episode in the store to rerun")
+    record = confirm[0]
+    config = episode_config(scenario, record.design, record.seed)
+    config.trace_every = int(trace_every)
+    result = run_episode_on(str(scenario.fmu_path()), config)
+    if not result.ok:
+        raise ReplayError(f"the rerun confirmation episode failed: {result.reason}")
+    window = config.window_bounds() if config.adapter is None else _adaptive_window(config.adapter, result)
+    controller = scenario.typed_controller(result.controller)
+    units = {**design_units, **{n: scenario.controller_unit(n) for n in controller}}
+    return _case_trace(scenario, label, scenario.design.typed(record.design), controller, units, config, result,
+                       window, record.J)

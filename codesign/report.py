@@ -260,7 +260,7 @@ def _table16(run):
                      _num(J, 5) if J is not None else f"failed: {_e(row.get('reason', ''))}", change])
         classes.append("best" if row["case"] == "optimal system" else "")
     better = "negative" if (run.result or {}).get("objective", {}).get("sense") == "min" else "positive"
-    caption = ("Each design flown at fixed parameters for the adaptive episodes' warm-up plus evaluation window "
+    caption = ("Each design run at fixed parameters for the adaptive episodes' warm-up plus evaluation window "
                "(the dissertation's Table 16). J: " + _e(_objective_name(run)) + f"; a {better} change is better.")
     return _table(head, body, table_id="table16-table", caption=caption, row_classes=classes)
 
@@ -268,8 +268,9 @@ def _table16(run):
 def _figure_html(number, info: FigureInfo):
     data = base64.b64encode(pathlib.Path(info.path).read_bytes()).decode("ascii")
     return (f'<figure id="fig-{_e(info.key)}"><img src="data:image/png;base64,{data}" alt="{_e(info.title)}">'
-            f"<figcaption><b>Figure {number}. {_e(info.title)}.</b> {_e(info.caption)} "
-            f'<span class="ref">(Reproduces the dissertation\'s {_e(info.reproduces)}.)</span></figcaption></figure>')
+            f"<figcaption><b>Figure {number}. {_e(info.title)}.</b> {_e(info.caption)}"
+            + (f' <span class="ref">(Reproduces the dissertation\'s {_e(info.reproduces)}.)</span>'
+               if info.reproduces else "") + "</figcaption></figure>")
 
 
 def _facts(run):

@@ -10,6 +10,11 @@ from __future__ import annotations
 import difflib
 import math
 import pathlib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 from dataclasses import dataclass, field
 
 from .cases import CASES, case_for_scenario
@@ -83,7 +88,8 @@ class Draft:
     window: list = field(default_factory=lambda: [30.0, None])
     window_start_given: bool = False
     trace_every: int = 4
-    plant_typed: dict = field(default_factory=dict)   # name -> (where, typed value or list)
+    plant_typed: dict = field(default_factory=dict)   # name -> (where, typed value or flat row-major list)
+    plant_shapes: dict = field(default_factory=dict)  # name -> shape of a nested list (a multi-dimensional array)
     interface: str | None = None
     integrator: str | None = None
     tolerance: float | None = None
@@ -221,7 +227,6 @@ class Reader:
             self.guard(self.read_outer, outer)
 
     def read_plant(self, plant):
-        d = self.draft
         if "fmu" in plant:
             self.guard(self.set_fmu, plant["fmu"])
         for key in ("interface", "integrator", "tolerance"):
@@ -230,17 +235,35 @@ class Reader:
         for name, target in (self.guard(self.section, plant, "map", None, "plant.map") or {}).items():
             self.guard(self.read_map_entry, name, target)
         for name, value in (self.guard(self.section, plant, "parameters", None, "plant.parameters") or {}).items():
-            where = f"plant.parameters.{name}"
-            if isinstance(value, list):
-                numbers = [self.guard(self.number, where, v) for v in value]
-                if value and None not in numbers:
-                    d.plant_typed[name] = (where, numbers)
-                elif not value:
-                    self.errors.append(ScenarioError(self.source, where, "expected a number or a list of numbers"))
-                continue
-            value = self.guard(self.number, where, value)
-            if value is not None:
-                d.plant_typed[name] = (where, value)
+            self.guard(self.set_plant_value, f"plant.parameters.{name}", name, value)
+
+    def set_plant_value(self, where, name, value):
+        """A plant parameter: a number, or a list of numbers for an array
+        (nested lists, row-major, for a multi-dimensional one)."""
+        d = self.draft
+        if not isinstance(value, list):
+            d.plant_typed[name] = (where, self.number(where, value))
+            return
+        numbers, shape = self.array(where, value)
+        d.plant_typed[name] = (where, numbers)
+        if len(shape) > 1:
+            d.plant_shapes[name] = shape
+        else:
+            d.plant_shapes.pop(name, None)
+
+    def array(self, where, value):
+        """(the numbers row-major, the shape) of a possibly nested list."""
+        if not value:
+            raise ScenarioError(self.source, where, "expected a number or a list of numbers")
+        if all(isinstance(v, list) for v in value):
+            rows = [self.array(f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
+            shapes = {shape for _, shape in rows}
+            if len(shapes) != 1:
+                raise ScenarioError(self.source, where, "the rows of a nested list must have the same shape "
+                                    f"(got {', '.join('x'.join(map(str, s)) for s in sorted(shapes))})")
+            return [x for numbers, _ in rows for x in numbers], (len(rows), *shapes.pop())
+        numbers = [self.number(f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
+        return numbers, (len(numbers),)
 
     def set_fmu(self, fmu, where="plant.fmu", base=None):
         if not isinstance(fmu, str):
@@ -385,14 +408,22 @@ class Reader:
         name = name.strip()
         if not sep or not name:
             raise ScenarioError(self.source, f"--set {item}", "expected NAME=VALUE")
+        where = f"--set {name}"
+        if text.strip().startswith("["):  # an array: a TOML list, nested for more dimensions
+            try:
+                value = tomllib.loads(f"value = {text}")["value"]
+            except tomllib.TOMLDecodeError:
+                raise ScenarioError(self.source, where, f"{text!r} is not a list of numbers, e.g. [0.5, 0, 0] "
+                                    "or [[1, 0], [0, 1]]") from None
+            self.set_plant_value(where, name, value)
+            return
         try:
             value = float(text)
         except ValueError:
-            raise ScenarioError(self.source, f"--set {name}", f"{text!r} is not a number") from None
-        where = f"--set {name}"
+            raise ScenarioError(self.source, where, f"{text!r} is not a number") from None
         d = self.draft
         if name in ("duration", "dt", "window_start", "window_end") and name not in d.case.known_names(d.case_draft):
             self.set_timing(where, name, value)
         elif not d.case.set_value(d.case_draft, self, where, name, value):
-            d.plant_typed[name] = (where, self.number(where, value))
+            self.set_plant_value(where, name, value)
 

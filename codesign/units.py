@@ -27,8 +27,8 @@ import math
 import re
 from dataclasses import dataclass
 
-__all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "internal_unit", "parse_unit", "DEG", "BASE",
-           "DERIVED"]
+__all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "internal_unit", "parse_unit", "unit_product",
+           "unit_ratio", "DEG", "BASE", "DERIVED"]
 
 DEG = math.pi / 180.0
 #: The SI base units, in the order of FMI's BaseUnit exponents (and of every exponent tuple here).
@@ -140,6 +140,8 @@ def typed_unit(table: dict, fmu_unit: str | None, requested: str | None = None,
             raise ValueError(f"the variable declares no display unit (its unit is {fmu_unit or 'none'})")
         requested = display_unit
     fmu = table.get(fmu_unit)
+    if fmu is None and _dimensionless(fmu_unit) and _dimensionless(requested):
+        return TypedUnit(fmu_unit, fmu_unit=fmu_unit)  # "1" typed for a variable without a unit
     if fmu is None:  # undefined: values as declared; rad typed in degrees
         if requested is None:
             return TypedUnit("deg", DEG, fmu_unit=fmu_unit) if fmu_unit == "rad" else TypedUnit(fmu_unit,
@@ -190,6 +192,28 @@ def internal_unit(unit: TypedUnit, table: dict) -> str:
     return si_name(fmu.exponents) if fmu is not None else unit.fmu_unit
 
 
+def _dimensionless(unit) -> bool:
+    return unit in (None, "", "1")
+
+
+def _operand(unit: str) -> str:
+    return f"({unit})" if "/" in unit else unit
+
+
+def unit_product(a: str | None, b: str | None) -> str:
+    """The unit of a product of two quantities; None, "" (a variable without
+    a unit) and "1" are dimensionless."""
+    parts = [_operand(u) for u in (a, b) if not _dimensionless(u)]
+    return ".".join(parts) or "1"
+
+
+def unit_ratio(num: str | None, den: str | None) -> str:
+    """The unit of num / den (gains: input per measured signal); None, ""
+    and "1" are dimensionless."""
+    num = "1" if _dimensionless(num) else num
+    return num if _dimensionless(den) else f"({num})/({den})"
+
+
 def parse_unit(text: str) -> dict:
     """SI base-unit exponents of a unit string: ``"m/s2"``, ``"(m/s)/(rad/s)"``,
     ``"N.m.s/rad"``, ``"1/rad^2"``, ``"kg/m3"``, ``"1"``.  Symbols: kg, m, s,
@@ -224,6 +248,8 @@ def parse_unit(text: str) -> dict:
                 raise ValueError(f"unit {text!r}: a number other than 1")
             return {}
         m = re.fullmatch(r"([A-Za-z]+?)(\^?(-?\d+))?", tok)
+        if m is None:
+            raise ValueError(f"unit {text!r}: unexpected {tok!r}")
         symbol, power = m.group(1), int(m.group(3)) if m.group(3) else 1
         if symbol in BASE:
             base = {symbol: 1}

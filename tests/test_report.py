@@ -2,8 +2,10 @@
 `codesign report`), and progress on a terminal and off it.
 
 One small stored study (scenarios/quick.toml, about 45 s on two cores) is
-made once for the module; the figures its store cannot give (2D inner loops,
-1D and 3D design spaces) are drawn from synthetic data.
+made once for the module, and a shorter one of a plant that is not the BAT
+(the test oscillator under the generic controller, a few seconds); the
+figures their stores cannot give (2D inner loops, 1D and 3D design spaces)
+are drawn from synthetic data.
 """
 import base64
 import io
@@ -22,6 +24,7 @@ import pytest
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 QUICK = REPO / "scenarios" / "quick.toml"
+VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -319,6 +322,91 @@ def test_report_of_a_directory_without_a_study(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "codesign.cli", "report", str(tmp_path)], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 1 and "no study here" in proc.stderr
+
+
+# ---------------------------------------------------------------- a plant that is not the BAT
+
+#: scenarios/vendor_oscillator.toml made short: one iteration of two designs, episodes of a minute at most, the
+#: FMU's (faster) co-simulation interface
+SHORT_VENDOR = {"eval_seconds = 31.4159": "eval_seconds = 6.28319", "warmup = 10.0": "warmup = 5.0",
+                "min_time = 40.0": "min_time = 10.0", "duration = 300.0": "duration = 60.0",
+                "batch_size = 4": "batch_size = 2", "iterations = 2": "iterations = 1",
+                'interface = "model_exchange"': "", 'integrator = "cvode"': ""}
+
+
+@pytest.fixture(scope="module")
+def vendor_report(tmp_path_factory):
+    """A finished short study of the test oscillator under the generic controller with an RGP-C inner loop, and
+    its report: (run dir, report.html text)."""
+    sys.path.insert(0, str(REPO / "tests" / "fmus"))
+    from build import build
+
+    from codesign.report import write_report
+
+    text = VENDOR.read_text()
+    for old, new in SHORT_VENDOR.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    folder = tmp_path_factory.mktemp("vendor")
+    scenario = folder / "oscillator.toml"
+    scenario.write_text(text)
+    out = folder / "run"
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "run", str(scenario), "--fmu",
+                           str(build("oscillator")), "--out", str(out), "--workers", "1"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, write_report(out).read_text()
+
+
+def test_the_report_of_a_generic_study_has_its_traces_and_inner_loop_figures(vendor_report):
+    run_dir, text = vendor_report
+    pngs = {p.stem for p in (run_dir / "figures").glob("*.png")}
+    assert {"response_surface", "inner_exploration", "inner_surfaces", "trace"} <= pngs, sorted(pngs)
+    assert not {p for p in pngs if p.startswith("table16_")}  # the BAT's flight figures
+    for stem in pngs:
+        assert_sensible_png(run_dir / "figures" / f"{stem}.png")
+    for key in ("trace", "inner_exploration", "inner_surfaces"):
+        assert f'id="fig-{key}"' in text, key
+    images = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)"', text)
+    assert len(images) == len(pngs)
+    assert "Plant inputs and outputs against time" in text
+    assert "J_inst = position ** 2 + 0.05 * force ** 2" in text  # the expression's integrand, not eq 21 or 23
+    # nothing of the BAT outside the scenario as run (whose comments may name it)
+    shown = re.sub(r"<img [^>]*>", "", text.split('<section id="scenario">')[0])
+    for bat in ("BAT", "flight", "flown", "power factor", "quality of flight", "attitude", "eq 21", "eq 22", "eq 23",
+                "eq 24"):
+        assert bat not in shown, bat
+
+
+def test_generic_reruns_trace_every_plant_input_and_output(vendor_report):
+    from codesign import figures, replay
+
+    run_dir, _ = vendor_report
+    run = _loaded(run_dir)
+    inner = replay.trace_inner(run)
+    assert inner.reproduced and inner.names == ("kp_x",)
+    assert inner.objective == "expression" and inner.integrand
+    confirmation = replay.confirmation_trace(run, inner)
+    again = replay.confirmation_trace(run)  # rerun without the inner trace: the same episode
+    assert again.reproduced and again.J == confirmation.J
+    assert again.window == pytest.approx(confirmation.window)
+    cases = replay.trace_comparison(run)
+    assert [c.case for c in cases] == [row["case"] for row in run.result["table16"]]
+    for c in [confirmation, again, *cases]:
+        assert c.reproduced, (c.case, c.J, c.stored_J)
+        assert c.inputs == ("force", "F_dist") and c.outputs == ("position",)
+        assert c.signal_units == {"force": "N", "F_dist": "N", "position": "m"}
+        assert c.weights == ()
+        t = c.column("time")
+        assert t[0] == 0.0 and c.window[0] < c.window[1] <= t[-1] + 1e-9
+        # the disturbance is the driven expression 0.5 sin(t) (the last sample holds the last step's inputs)
+        assert np.allclose(c.column("F_dist")[:-1], 0.5 * np.sin(t[:-1]), atol=1e-12)
+    fig = figures.plot_traces(cases, confirmation)
+    assert len([ax for ax in fig.axes if ax.get_visible()]) == 2 * 3  # confirmation | Table 16, one row per signal
+    assert [ax.get_ylabel() for ax in fig.axes[::2]] == ["input\nforce (N)", "input\nF_dist (N)",
+                                                         "output\nposition (m)"]
+    with pytest.raises(figures.FigureError, match="no traced episode"):
+        figures.plot_traces([])
 
 
 # ---------------------------------------------------------------- progress

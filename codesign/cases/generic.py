@@ -62,9 +62,7 @@ class GenericCase(Case):
             loops = [loops]
         if not isinstance(loops, list) or not all(isinstance(lp, dict) for lp in loops):
             raise ScenarioError(source, "control.loop", "expected [[control.loop]] tables")
-        inputs = control.get("inputs", {})
-        if not loops and not inputs:
-            raise ScenarioError(source, "control", "the generic controller needs at least one [[control.loop]]")
+        inputs = control.get("inputs", {})  # no loops and no inputs: a plant-only design
         for i, table in enumerate(loops, 1):
             loop = reader.guard(self.read_loop, draft, reader, f"control.loop[{i}]", table)
             if loop is not None:
@@ -295,6 +293,8 @@ class GenericCase(Case):
         return "J"
 
     def setup_title(self, setup):
+        if not setup.loops and not setup.drives:
+            return "plant only (no controller)"
         loops = ", ".join(f"{lp.kind} {lp.measure} -> {lp.actuate}" for lp in setup.loops)
         return f"generic controller ({loops or 'driven inputs only'})"
 
