@@ -8,12 +8,13 @@ kept, so that one load reports them all.
 from __future__ import annotations
 
 import difflib
+import math
 
 from .errors import CodesignError, FMUError, ScenarioError
 from .expression import ExpressionError, compile_expression, parse_objective
 from .inner import STRATEGIES as INNER_STRATEGIES
 from .inner import build_adapter
-from .modeldesc import describe_fmu
+from .modeldesc import FLOAT_TYPES, INTEGER_TYPES, describe_fmu
 from .outer import CandidateSet, make_strategy
 from .specs import AdapterSpec, DesignSpace, ObjectiveSpec, PlantSpec
 
@@ -37,7 +38,7 @@ class Binder:
         self.case = draft.case
         self.broken_map = set()   # map entries already reported
         self.bad_names = set()    # names whose FMU variable was reported unfit (not reported again)
-        self.fmu_parameters = {}  # (value reference, element) -> the name that sets it
+        self.fmu_parameters = {}  # ((base type, value reference), element) -> (the name that sets it, where)
         self.adapted = {}         # adapted name -> (lo, hi, x0) SI, from the case once units are known
         self.has_expression = draft.expression is not None
 
@@ -145,9 +146,12 @@ class Binder:
         elif role == "output" and info.causality != "output":
             raise ScenarioError(self.source, where, f"{label} has causality {info.causality!r}; a measurement "
                                 "must be an output of the FMU (causality 'output')")
-        if role is not None and info.type not in ("Real", "Float64", "Float32"):
+        if role == "parameter" and info.type not in (*FLOAT_TYPES, *INTEGER_TYPES, "Boolean", "Enumeration"):
+            raise ScenarioError(self.source, where, f"{label} is of type {info.type}; codesign sets "
+                                "floating-point, integer, boolean and enumeration parameters")
+        if role in ("input", "output") and info.type not in FLOAT_TYPES:
             raise ScenarioError(self.source, where, f"{label} is of type {info.type}; codesign sets and reads "
-                                "floating-point variables")
+                                "floating-point inputs and outputs")
         if role in ("input", "output") and not ref.scalar:
             raise ScenarioError(self.source, where, f"{label} is an array of shape "
                                 f"{'x'.join(map(str, info.shape))}; name one element, e.g. {info.name}[1"
@@ -185,14 +189,39 @@ class Binder:
         d = self.draft
         known = d.case.hint_names(d.case_draft, where.startswith("--set"))
         ref = self.plant_ref(desc, where, name, "parameter", known)
-        key = (ref.info.value_reference, ref.index)
-        other = self.fmu_parameters.setdefault(key, name)
-        if other != name or (ref.index is None and ref.info.shape and
-                             any(k[0] == key[0] and k[1] is not None for k in self.fmu_parameters)):
-            raise ScenarioError(self.source, where, f"{name} sets the same FMU variable as {other} "
-                                f"({ref.fmu_name}); give it once")
-        scenario.plant[name] = self.check_fmu_range(ref, where, value)
+        self.claim(ref, name, where)
+        shape = d.plant_shapes.get(name)
+        if shape is not None and not ref.scalar and shape != tuple(ref.info.shape):
+            raise ScenarioError(self.source, where, f"{ref.name} is an array of shape "
+                                f"{'x'.join(map(str, ref.info.shape))}; the list is {'x'.join(map(str, shape))}")
+        if ref.info.type in FLOAT_TYPES:
+            scenario.plant[name] = self.check_fmu_range(ref, where, value)
+        elif isinstance(value, list):
+            raise ScenarioError(self.source, where, f"{ref.name} is an {ref.info.type} parameter: give its "
+                                "elements one by one")
+        else:
+            (low, _), admissible = self.discrete(ref, desc, where, value, value)
+            scenario.plant[name] = bool(low) if ref.info.type == "Boolean" else int(round(low))
         scenario.plant_units[name] = (ref.unit.name, ref.unit.factor)
+
+    def claim(self, ref, name, where):
+        """Records that ``name`` (given at ``where``) sets the FMU variable
+        (or array element) of ``ref``: another name for the same one, or a
+        whole array and one of its elements, is a mistake naming both."""
+        base = "Integer" if ref.info.type == "Enumeration" else ref.info.type  # FMI 2.0 numbers each base type
+        vr, index = (base, ref.info.value_reference), ref.index
+        for (other_vr, other_index), (other, other_where) in self.fmu_parameters.items():
+            if other_vr != vr or other == name:
+                continue
+            if other_index == index:
+                raise ScenarioError(self.source, where, f"{name} sets the same FMU variable as {other} "
+                                    f"({ref.fmu_name}, {other_where}); give it once")
+            if other_index is None or index is None:
+                whole, element = (other_where, where) if other_index is None else (where, other_where)
+                raise ScenarioError(self.source, where, f"{whole} sets the whole array {ref.info.name} and "
+                                    f"{element} one of its elements; set the whole array or its elements, "
+                                    "not both")
+        self.fmu_parameters[(vr, index)] = (name, where)
 
     # -- the expression objective, the inner and outer loops -------------------
 
@@ -259,11 +288,21 @@ class Binder:
 
     def build_design(self, scenario, desc):
         d = self.draft
-        names, kinds, lower, upper, units = [], [], [], [], []
+        names, kinds, lower, upper, units, types, values = [], [], [], [], [], [], []
         adapted = scenario.adapter.names if scenario.adapter else tuple(d.inner.parameters if d.inner else ())
         specs = scenario.controller_specs
+
+        def discrete_start(ref):
+            """The declared start of an integer, boolean or enumeration scalar or element, as its type."""
+            text = (ref.info.declared_start or "").split()
+            if not text:
+                return None
+            value = text[ref.index or 0] if len(text) > 1 else text[0]
+            return value in ("true", "1") if ref.info.type == "Boolean" else int(float(value))
+
         for name, (where, lo, hi) in d.design_typed.items():
             spec = specs.get(name) if d.case.is_controller_parameter(d.case_draft, name) else None
+            admissible, fmi_type = None, "Real"
             try:
                 if spec is not None:
                     if name in adapted:
@@ -276,13 +315,18 @@ class Binder:
                     if name in self.broken_map:
                         continue
                     ref = self.plant_ref(desc, where, name, "parameter", list(specs))
-                    bounds = [self.check_fmu_range(ref, where, v) for v in (lo, hi)]
+                    self.claim(ref, name, where)
+                    fmi_type = ref.info.type
+                    if fmi_type in FLOAT_TYPES:
+                        bounds = [self.check_fmu_range(ref, where, v) for v in (lo, hi)]
+                    else:
+                        bounds, admissible = self.discrete(ref, desc, where, lo, hi)
                     unit = (ref.unit.name, ref.unit.factor)
                     kinds.append("plant")
                     if name not in scenario.plant and (ref.info.name != name or ref.index is not None
-                                                       or not ref.unit.identity):
+                                                       or not ref.unit.identity or admissible is not None):
                         # the nominal design in codesign's units (the FMU's start is in its own)
-                        start = ref.start()
+                        start = ref.start() if admissible is None else discrete_start(ref)
                         if start is None:
                             raise ScenarioError(self.source, where, f"{name}: the FMU declares no start value; "
                                                 "give the nominal value in [plant.parameters]")
@@ -297,8 +341,47 @@ class Binder:
             lower.append(bounds[0])
             upper.append(bounds[1])
             units.append(unit)
+            types.append(fmi_type)
+            values.append(admissible)
         if len(names) == len(d.design_typed):
-            scenario.design = DesignSpace(tuple(names), tuple(kinds), tuple(lower), tuple(upper), tuple(units))
+            scenario.design = DesignSpace(tuple(names), tuple(kinds), tuple(lower), tuple(upper), tuple(units),
+                                          tuple(types), tuple(values))
+
+    def discrete(self, ref, desc, where, lo, hi):
+        """(bounds, admissible values) of an integer, boolean or enumeration
+        plant parameter between typed ``lo`` and ``hi`` (equal for one value)."""
+        info, kind = ref.info, ref.info.type
+        if not ref.unit.identity:
+            raise ScenarioError(self.source, where, f"{ref.name} is an {kind} parameter: it takes no unit "
+                                "conversion")
+        if kind == "Enumeration":  # its declared items, inside the declared min/max; an item by value or name
+            var = next(v for v in desc.model_description.modelVariables if v.name == info.name)
+            enumeration = var.declaredType
+            low, high = (math.inf * sign if text is None else float(text)
+                         for sign, text in ((-1, info.declared_min), (1, info.declared_max)))
+            items = sorted((int(it.value), it.name) for it in getattr(enumeration, "items", ())
+                           if low <= int(it.value) <= high)
+            named = {n: v for v, n in items}
+            for v in (lo, hi):
+                if (named.get(v) if isinstance(v, str) else v) not in named.values():
+                    listed = ", ".join(f"{n} = {v}" for v, n in items)
+                    shown = repr(v) if isinstance(v, str) else f"{v:g}"
+                    raise ScenarioError(self.source, where, f"{shown} is not an item of {ref.name}'s enumeration "
+                                        f"{getattr(enumeration, 'name', '')}: its items are {listed}")
+            lo, hi = (float(named[v]) if isinstance(v, str) else v for v in (lo, hi))
+        elif kind == "Boolean":
+            if not ({float(lo), float(hi)} <= {0.0, 1.0} and (lo == hi or {float(lo), float(hi)} == {0.0, 1.0})):
+                raise ScenarioError(self.source, where, f"{ref.name} is a Boolean parameter: its bounds are "
+                                    f"false and true (or 0 and 1), got [{lo:g}, {hi:g}]")
+        elif not all(float(v).is_integer() for v in (lo, hi)):
+            raise ScenarioError(self.source, where, f"{ref.name} is an {kind} parameter: its bounds must be "
+                                f"whole numbers, got [{lo:g}, {hi:g}]")
+        bounds = [self.check_fmu_range(ref, where, float(v)) for v in (lo, hi)]
+        if kind == "Boolean":
+            return bounds, (False, True)
+        if kind == "Enumeration":
+            return bounds, tuple(v for v, _ in items if lo <= v <= hi)
+        return bounds, range(int(lo), int(hi) + 1)
 
     def check_outer_settings(self, scenario):
         outer = scenario.outer = self.draft.outer
@@ -306,7 +389,7 @@ class Binder:
             return
         space = scenario.design
         try:
-            candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
+            candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis, space.values)
         except ValueError as exc:
             raise ScenarioError(self.source, "outer.points_per_axis", str(exc)) from None
         if outer.batch_size > len(candidates.points):

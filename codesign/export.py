@@ -8,13 +8,13 @@ provenance) -> optionally scaled by the dynamic-similarity laws of
 codesign.similarity -> one writer per format:
 
 - ``ssv``: an SSP 1.0 parameter set of the FMU's parameters with their units
-  declared; controller and flow parameters as parameter sets inside
+  declared; controller (and the case's own, the BAT's flow) parameters as parameter sets inside
   annotations, the objective and provenance as annotations;
 - ``ssp``: a zip with SystemStructure.ssd binding that .ssv to the FMU,
   both under resources/;
 - ``json``, ``csv``, ``mat`` (scipy.io.savemat: one struct per kind, for
   Simulink) and ``modelica`` (a modifier of the FMU's model, the
-  controller and flow parameters as records).
+  controller (and flow) parameters as records).
 
 Start values inside the FMU are never edited: FMI does not allow it, the
 parameter set carries the changes.  Plant parameters are exported by the
@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import datetime
 import hashlib
+import io
 import json
 import logging
 import math
@@ -54,14 +55,13 @@ log = logging.getLogger(__name__)
 
 FORMATS = ("ssv", "ssp", "json", "csv", "mat", "modelica")
 EXTENSIONS = {"ssv": ".ssv", "ssp": ".ssp", "json": ".json", "csv": ".csv", "mat": ".mat", "modelica": ".mo"}
-KINDS = ("plant", "controller", "flow")
+KINDS = ("plant", "controller")  # and the case's own (codesign.cases: the BAT's "flow")
 
 NS = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "cd": "urn:codesign:export:1"}
-ANNOTATION = {"controller": "org.codesign.controller", "flow": "org.codesign.flow",
-              "objective": "org.codesign.objective", "provenance": "org.codesign.provenance"}
+ANNOTATION_PREFIX = "org.codesign."  # + a kind, "objective" or "provenance": an ssc:Annotation's type
 
 
 class ExportError(CodesignError, ValueError):
@@ -95,12 +95,13 @@ class Entry:
     array: str | None = None
     index: list | None = None
     base_unit: dict = field(default_factory=dict, repr=False)  # SI exponents of unit (None: unknown)
-    value_type: str = "Real"  # Real, Integer or Boolean (the SSV element)
+    value_type: str = "Real"  # Real, Integer, Boolean or Enumeration (the SSV element); value an int or a bool
     unit_factor: float = field(default=1.0, repr=False)  # SI = unit_factor * value + unit_offset
     unit_offset: float = field(default=0.0, repr=False)
+    enumeration: tuple | None = field(default=None, repr=False)  # (declared type, item name) of an Enumeration
 
 
-_HIDDEN = ("base_unit", "unit_factor", "unit_offset")  # not written to JSON
+_HIDDEN = ("base_unit", "unit_factor", "unit_offset", "enumeration")  # not written to JSON
 
 
 @dataclass
@@ -115,6 +116,12 @@ class Export:
     scale: float | None = None
     warnings: list = field(default_factory=list)
     arrays: dict = field(default_factory=dict)  # FMI 3.0 array -> {"shape", "start" (FMU units) or None}
+    kinds: tuple = KINDS  # the kinds of parameter exported: plant, controller and the case's own
+
+    @property
+    def parameter_sets(self) -> tuple:
+        """The kinds written as parameter sets of their own (all but the plant's)."""
+        return self.kinds[1:]
 
     def of(self, kind) -> list:
         return [e for e in self.entries if e.kind == kind]
@@ -173,6 +180,20 @@ _VALUE_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean":
                 **{t: "Integer" for t in ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
                                           "UInt64")}}
 _FLOAT_TYPES = ("Real", "Float64", "Float32")
+_SETTABLE_TYPES = (*_VALUE_TYPES, "Enumeration")  # the plant parameters a study sets (codesign.plant)
+
+
+def _discrete_entry_value(value_type, value):
+    """An Integer, Boolean or Enumeration parameter's value as its type (as codesign.plant sets it)."""
+    return bool(value) if value_type == "Boolean" else int(round(float(value)))
+
+
+def _enumeration_item(desc, var, value) -> tuple:
+    """(the declared type's name, the item's name) of an Enumeration variable's value."""
+    md_var = next(v for v in desc.model_description.modelVariables if v.name == var.name)
+    enumeration = md_var.declaredType
+    names = [it.name for it in getattr(enumeration, "items", ()) if int(it.value) == value]
+    return getattr(enumeration, "name", None), names[0] if names else None
 
 
 def _si_unit(spec):
@@ -223,12 +244,18 @@ def _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
         element = ref.index is not None
         if element:
             arrays.setdefault(var.name, {"shape": tuple(var.shape), "start": var.start_values, "unit": unit})
+        value = float(ref.unit.to_fmu(q) if fmu_value is None else fmu_value)
+        typed, value_type, enumeration = float(ref.unit.from_internal(q)), "Real", None
+        if var.type not in _FLOAT_TYPES:  # Integer, Boolean or Enumeration: the value as its type
+            value_type = _VALUE_TYPES.get(var.type, var.type)
+            value = typed = _discrete_entry_value(value_type, value)
+            if value_type == "Enumeration":
+                enumeration = _enumeration_item(desc, var, value)
         found[ref.fmu_name] = Entry(
-            ref.fmu_name, "plant", float(ref.unit.to_fmu(q) if fmu_value is None else fmu_value), unit,
-            float(ref.unit.from_internal(q)), ref.unit.name,
+            ref.fmu_name, "plant", value, unit, typed, ref.unit.name,
             origin, var.description, codesign_name=codesign_name, array=var.name if element else None,
-            index=_element_index(var, ref.index) if element else None, base_unit=base, value_type="Real",
-            unit_factor=factor, unit_offset=offset)
+            index=_element_index(var, ref.index) if element else None, base_unit=base, value_type=value_type,
+            unit_factor=factor, unit_offset=offset, enumeration=enumeration)
 
     for name, value in plant.items():
         target = name_map.get(name)
@@ -240,9 +267,10 @@ def _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
             raise ExportError(f"{run_dir}: plant parameter {shown}: {reason} ({fmu_path})") from None
         var = ref.info
         if var.causality != "parameter" or var.variability not in ("fixed", "tunable") or \
-                var.type not in _FLOAT_TYPES:
+                var.type not in _SETTABLE_TYPES:
             raise ExportError(f"{run_dir}: plant parameter {shown}: a {var.variability} {var.causality} of type "
-                              f"{var.type}, not a settable floating-point parameter ({fmu_path})")
+                              f"{var.type}, not a settable floating-point, integer, boolean or enumeration "
+                              f"parameter ({fmu_path})")
         origin = "optimised" if name in optimised else "scenario"
         if ref.scalar:
             entry(ref, float(value), name, origin)
@@ -377,8 +405,9 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
                                   f"its law {law.text} cannot scale it to L = {L:g}")
             e.factor = law.factor(L)
             e.law = f"{law.text} ({law.source})"
-            e.value *= e.factor
-            e.typed_value *= e.factor
+            if e.value_type == "Real":  # the others have exponent 0: they stay as their type
+                e.value *= e.factor
+                e.typed_value *= e.factor
         f = TIME_LAW.factor(L)
         objective["scaled_times"] = {"dt": objective["dt"] * f, "duration": None, "window": None}
         if objective["episode"]:
@@ -421,8 +450,9 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         "exported": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "codesign_version": __version__, "scale": L, "laws": laws if L is not None else None,
     }
+    kinds = (*KINDS, *(kind for kind, _, _ in case_of(scenario.control).exported_tables(scenario.control)))
     return Export(result.get("name", scenario.name), info.model_name or "Model", fmu_path, info, entries, objective,
-                  provenance, L, warnings, arrays)
+                  provenance, L, warnings, arrays, kinds)
 
 
 def _objective(result, scenario) -> dict:
@@ -445,6 +475,13 @@ def _objective(result, scenario) -> dict:
 
 def _num(x) -> str:
     return repr(float(x))
+
+
+def _value_text(x) -> str:
+    """A value as text: a float as _num, an int as an integer, a bool as true or false."""
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    return str(x) if isinstance(x, int) else _num(x)
 
 
 def _xs_double(x) -> str:
@@ -579,7 +616,7 @@ def write(export: Export, fmt: str, path) -> pathlib.Path:
 def _document(export) -> dict:
     return {"format": "codesign.export", "format_version": 1, "model": export.model_name,
             "parameters": [{k: v for k, v in asdict(e).items() if k not in _HIDDEN} for e in export.entries],
-            "values": {kind: export.values(kind) for kind in KINDS},
+            "values": {kind: export.values(kind) for kind in export.kinds},
             "objective": export.objective, "provenance": export.provenance}
 
 
@@ -602,8 +639,8 @@ def write_csv(export, path):
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
         for e in export.entries:
-            w.writerow([e.name, e.kind, _num(e.value), e.unit, _num(e.typed_value), e.typed_unit, e.origin,
-                        e.law or "", e.description, e.codesign_name])
+            w.writerow([e.name, e.kind, _value_text(e.value), e.unit, _value_text(e.typed_value), e.typed_unit,
+                        e.origin, e.law or "", e.description, e.codesign_name])
         w.writerow(["J", "objective", "" if obj["value"] is None else _num(obj["value"]), obj["unit"],
                     "" if obj["value"] is None else _num(obj["value"]), obj["unit"], "", "", _objective_text(obj), ""])
         if obj.get("expected_value") is not None:
@@ -652,11 +689,11 @@ def write_mat(export, path):
 
     data = {}
     plant = _plant_fields(export, path, "mat")
-    data["plant"] = {_mat_name(n): v if isinstance(v, np.ndarray) else float(v) for n, v, _, _, _ in plant}
+    data["plant"] = {_mat_name(n): v if isinstance(v, (np.ndarray, int)) else float(v) for n, v, _, _, _ in plant}
     data["units"] = {"plant": {_mat_name(n): u for n, _, u, _, _ in plant}}
     data["names"] = {"plant": np.array([n for n, _, _, _, _ in plant], dtype=object)}
     data["codesign_names"] = {"plant": {_mat_name(n): c for n, _, _, _, c in plant}}
-    for kind in KINDS[1:]:
+    for kind in export.parameter_sets:
         entries = export.of(kind)
         data[kind] = {_mat_name(e.name): float(e.value) for e in entries}
         data["units"][kind] = {_mat_name(e.name): e.unit for e in entries}
@@ -710,6 +747,12 @@ def _mo_value(value, value_type="Real"):
     return _mo_num(value)
 
 
+def _mo_enumeration(e) -> str:
+    """An Enumeration parameter's Modelica literal, ``Type.item`` (its value if the FMU names no item)."""
+    type_name, item = e.enumeration or (None, None)
+    return f"{type_name}.{_mo_name(item)}" if type_name and item else str(int(e.value))
+
+
 def _mo_num(x) -> str:
     """A Modelica real literal (infinities as Modelica.Constants.inf)."""
     x = float(x)
@@ -735,21 +778,23 @@ def write_modelica(export, path):
     model = export.model_name
     short = _mat_name(model.split(".")[-1])
     lines = [f"// codesign export of study {p['study']!r}: the plant parameters as a modifier of {model},",
-             "// the controller and flow parameters as records.  Plant values in the FMU's declared units,",
-             "// controller and flow values SI (angles in rad).",
+             f"// the {' and '.join(export.parameter_sets)} parameters as records.  Plant values in the FMU's "
+             f"declared units,", f"// {' and '.join(export.parameter_sets)} values SI (angles in rad).",
              f"// objective: J = {obj['value']!r} {obj['unit']}, {_objective_text(obj)}"]
     for key in ("scenario", "fmu", "fmu_sha256", "study_finished", "exported", "codesign_version", "scale", "laws",
                 "name_map", "typed_units"):
         if p.get(key) is not None:
             lines.append(f"// {key}: {json.dumps(p[key]) if isinstance(p[key], dict) else p[key]}")
     plant = _plant_fields(export, path, "modelica")
-    mods = [f"{_mo_name(n)} = {_mo_value(v, t)}" + (f" {_mo_string(c)}" if c and c != n else "")
-            for n, v, _, t, c in plant]
+    literals = {e.name: _mo_enumeration(e) for e in export.of("plant") if e.value_type == "Enumeration"}
+    mods = [f"{_mo_name(n)} = {literals[n] if n in literals else _mo_value(v, t)}"
+            + (f" {_mo_string(c)}" if c and c != n else "") for n, v, _, t, c in plant]
     if len(mods) <= 4:
         lines.append(f"{model}({', '.join(mods)})")
     else:
         lines.append(f"{model}(\n  " + ",\n  ".join(mods) + ")")
-    for kind, record in (("controller", f"{short}Controller"), ("flow", f"{short}Flow")):
+    for kind in export.parameter_sets:
+        record = f"{short}{kind.capitalize()}"
         entries = export.of(kind)
         if not entries:
             continue
@@ -804,14 +849,18 @@ def _parameter_set(name, entries, description, export, top=False):
         if description:
             p.set("description", description)
         if e.value_type != "Real":
-            text = str(int(e.value)) if e.value_type == "Integer" else ("true" if e.value else "false")
+            if e.value_type == "Enumeration":  # SSP 1.0 names the item
+                text = (e.enumeration or (None, None))[1] or str(int(e.value))
+            else:
+                text = str(int(e.value)) if e.value_type == "Integer" else ("true" if e.value else "false")
             etree.SubElement(p, f"{{{NS['ssv']}}}{e.value_type}", value=text)
             continue
         real = etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=_xs_double(e.value))
         if e.unit and e.base_unit is not None:
             real.set("unit", e.unit)
         elif e.unit:
-            log.warning("%s: unit %r has no SI definition; left out of the parameter set", e.name, e.unit)
+            log.warning("%s: unit %r has no SI definition in the FMU; the value is written without a unit", e.name,
+                        e.unit)
     units = _units_element(f"{{{NS['ssv']}}}Units", entries)
     if units is not None:
         root.append(units)
@@ -821,7 +870,7 @@ def _parameter_set(name, entries, description, export, top=False):
 def _annotation(parent, kind):
     from lxml import etree
 
-    return etree.SubElement(parent, f"{{{NS['ssc']}}}Annotation", type=ANNOTATION[kind])
+    return etree.SubElement(parent, f"{{{NS['ssc']}}}Annotation", type=ANNOTATION_PREFIX + kind)
 
 
 def _info_element(tag, values):
@@ -857,7 +906,7 @@ def ssv_tree(export):
                           f"codesign study {export.name}: plant parameters of {export.model_name}"
                           + (f" scaled to L = {export.scale:g}" if export.scale is not None else ""), export, top=True)
     annotations = etree.SubElement(root, f"{{{NS['ssv']}}}Annotations")
-    for kind in ("controller", "flow"):
+    for kind in export.parameter_sets:
         entries = export.of(kind)
         if entries:
             _annotation(annotations, kind).append(
@@ -958,13 +1007,20 @@ def write_ssp(export, path):
 
 # -- reading back ------------------------------------------------------------------
 
+def _ssv_value(tag, text):
+    """An ssv:Real, Integer, Boolean or Enumeration value as a float, an int, a bool or the item's name."""
+    if tag == "Real":
+        return float(text)
+    if tag == "Integer":
+        return int(text)
+    return text in ("true", "1") if tag == "Boolean" else text
+
+
 def _read_set(element, ns):
     out = {}
     for p in element.findall("ssv:Parameters/ssv:Parameter", ns):
         for child in p:
-            tag = child.tag.split("}")[1]
-            value = child.get("value")
-            out[p.get("name")] = float(value) if tag == "Real" else int(value) if tag == "Integer" else value
+            out[p.get("name")] = _ssv_value(child.tag.split("}")[1], child.get("value"))
     return out
 
 
@@ -977,15 +1033,14 @@ def read_ssv(path) -> dict:
     from lxml import etree
 
     pset = fmpy_read_ssv(str(path))
-    out = {"name": pset.name, "plant": {p.name: float(p.value) if p.type == "Real" else p.value
-                                        for p in pset.parameters},
+    out = {"name": pset.name, "plant": {p.name: _ssv_value(p.type, p.value) for p in pset.parameters},
            "units": {p.name: p.unit for p in pset.parameters}}
     root = etree.parse(str(path)).getroot()
     for ann in root.findall("ssv:Annotations/ssc:Annotation", ns):
-        kind = {v: k for k, v in ANNOTATION.items()}.get(ann.get("type"))
-        if kind in ("controller", "flow"):
-            child = ann.find("ssv:ParameterSet", ns)
-            out[kind] = _read_set(child, ns) if child is not None else {}
+        kind_type = ann.get("type") or ""
+        kind = kind_type[len(ANNOTATION_PREFIX):] if kind_type.startswith(ANNOTATION_PREFIX) else None
+        if ann.find("ssv:ParameterSet", ns) is not None:  # controller, or the case's own kind
+            out[kind] = _read_set(ann.find("ssv:ParameterSet", ns), ns)
         elif kind in ("objective", "provenance") and len(ann):
             attrs = {}
             for k, v in ann[0].attrib.items():  # camelCase attributes back to the snake_case keys of the export
@@ -996,6 +1051,27 @@ def read_ssv(path) -> dict:
                     attrs[key] = v
             out[kind] = attrs
     return out
+
+
+def _ssp_value(p, items):
+    """An SSV parameter's value as fmpy's SSP simulation sets it: fmpy 0.3 sets a Boolean to
+    ``value != 0.0`` (the text "false" would be true) and an Enumeration to ``int(value)`` (not an
+    item's name), so these become a bool and the item's value; the others stay as read."""
+    if p.type == "Boolean":
+        return p.value in ("true", "1")
+    if p.type == "Enumeration":
+        return items.get(p.name, {}).get(p.value, p.value)
+    return p.value
+
+
+def _enumeration_items(path, source) -> dict:
+    """{variable: {item name: value}} of the Enumeration variables of the FMU ``source`` inside an .ssp."""
+    from fmpy.model_description import read_model_description
+
+    with zipfile.ZipFile(path) as zf:
+        md = read_model_description(io.BytesIO(zf.read(source)), validate=False)
+    return {v.name: {it.name: int(it.value) for it in v.declaredType.items} for v in md.modelVariables
+            if v.type == "Enumeration" and v.declaredType is not None}
 
 
 def simulate_ssp(path, stop_time=None, step_size=None):
@@ -1015,7 +1091,9 @@ def simulate_ssp(path, stop_time=None, step_size=None):
     for component in find_components(ssd.system):
         for binding in component.parameterBindings:
             for pset in binding.parameterValues:
-                parameters += [Parameter(name=f"{component.name}.{p.name}", type=p.type, value=p.value, unit=p.unit)
-                               for p in pset.parameters]
+                items = _enumeration_items(path, component.source) if any(
+                    p.type == "Enumeration" for p in pset.parameters) else {}
+                parameters += [Parameter(name=f"{component.name}.{p.name}", type=p.type,
+                                         value=_ssp_value(p, items), unit=p.unit) for p in pset.parameters]
     return fmpy_simulate_ssp(str(path), stop_time=stop_time, step_size=step_size,
                              parameter_set=ParameterSet(name="bindings", parameters=parameters))

@@ -43,7 +43,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .errors import FMUError, SimulationError
-from .modeldesc import FLOAT64_TYPES, FLOAT_TYPES, VariableRef, describe_fmu
+from .modeldesc import FLOAT64_TYPES, FLOAT_TYPES, INTEGER_TYPES, VariableRef, describe_fmu
 
 __all__ = ["FMUPlant"]
 
@@ -52,6 +52,15 @@ log = logging.getLogger(__name__)
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 FMI2_LAST_SUCCESSFUL_TIME = 2
 ME_TOLERANCE = 1e-8  # default relative tolerance of CVODE over a model-exchange FMU
+
+# Parameter types reset() sets, and the fmpy setter of each (FMI 2.0 sets enumerations as Integer,
+# FMI 3.0 as Int64); the floating-point ones first, as they always were
+_DISCRETE_TYPES = INTEGER_TYPES + ("Boolean", "Enumeration")
+_SETTABLE_TYPES = FLOAT_TYPES + _DISCRETE_TYPES
+_FMI2_SETTERS = (("setReal", ("Real",)), ("setInteger", ("Integer", "Enumeration")), ("setBoolean", ("Boolean",)))
+_FMI3_SETTERS = (("setFloat32", ("Float32",)), ("setFloat64", ("Float64",)),
+                 *((f"set{t}", (t, "Enumeration") if t == "Int64" else (t,)) for t in INTEGER_TYPES),
+                 ("setBoolean", ("Boolean",)))
 
 
 # -- the FMI 2.0 logger ------------------------------------------------------
@@ -110,6 +119,24 @@ def _install_fmi2_proxy(callbacks=None):
         callbacks.logger = _fmi2_logger()
     addLoggerProxy(ctypes.byref(callbacks))
     return True
+
+
+def _discrete_value(fmi_type, value):
+    """A study's (float) value of an integer, boolean or enumeration variable as its type: the nearest int,
+    or bool(value)."""
+    return bool(value) if fmi_type == "Boolean" else int(round(float(value)))
+
+
+def _start_elements(info):
+    """The start values of an FMI 3.0 array, row-major, as floats (0 where none is declared; a Boolean or
+    Enumeration array's from the text as written)."""
+    if info.start_values is not None:
+        return info.start_values
+    text = (info.declared_start or "").split() if info.type in ("Boolean", "Enumeration") else ()
+    if len(text) in (1, info.size):
+        values = [float(t in ("true", "1")) if info.type == "Boolean" else float(t) for t in text]
+        return values * (info.size // len(values))
+    return (0.0,) * info.size
 
 
 class _NoInput:
@@ -381,15 +408,17 @@ class FMUPlant:
             info, name = ref.info, ref.name
             if not info.settable_before_init:
                 raise FMUError(f"{self.path}: {name} ({info.causality}, {info.variability}) cannot be set")
-            if info.type not in FLOAT_TYPES:
-                raise FMUError(f"{self.path}: {name} is of type {info.type}; only "
-                               f"{'Float64 and Float32' if self.fmi_version == 3 else 'Real'} values are set")
+            if info.type not in _SETTABLE_TYPES:
+                raise FMUError(f"{self.path}: {name} is of type {info.type}; only floating-point, integer, "
+                               "boolean and enumeration values are set")
             items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
             if ref.scalar and len(items) != 1 or not ref.scalar and len(items) != info.size:
                 raise FMUError(f"{self.path}: {name} takes {1 if ref.scalar else info.size} values, "
                                f"got {len(items)}")
             for v in items:
                 v = float(v)
+                if info.type in _DISCRETE_TYPES and math.isfinite(v):
+                    v = float(_discrete_value(info.type, v))  # the value the FMU gets
                 f = ref.unit.to_fmu(v)
                 if not math.isfinite(v):
                     raise FMUError(f"{self.path}: {name} = {v} is not finite")
@@ -402,7 +431,8 @@ class FMUPlant:
 
     def _fmu_assignments(self, parameters: Mapping[str, object]):
         """{(type, value reference): list of FMU values}: whole arrays, with
-        the elements not given at their start values."""
+        the elements not given at their start values; an integer, boolean or
+        enumeration variable's values as its type (:func:`_discrete_value`)."""
         out = {}
         for ref, value in zip(self._parameter_refs(parameters), parameters.values()):
             info = ref.info
@@ -412,11 +442,14 @@ class FMUPlant:
                 continue
             current = out.get(key)
             if current is None:
-                current = out[key] = list(info.start_values or (0.0,) * info.size)
+                current = out[key] = list(_start_elements(info))
             if ref.index is None:
                 current[:] = [float(v) for v in ref.fmu_value([float(v) for v in value])]
             else:
                 current[ref.index] = float(ref.fmu_value(float(value)))
+        for (typ, vr), values in out.items():
+            if typ in _DISCRETE_TYPES:
+                out[typ, vr] = [_discrete_value(typ, v) for v in values]
         return out
 
     # -- episode interface --------------------------------------------------
@@ -424,7 +457,10 @@ class FMUPlant:
     def reset(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0,
               check_ranges: bool = True):
         """Returns the FMU to a fresh initial state with these parameter (and
-        input start) values, without re-instantiating it.
+        input start) values, without re-instantiating it.  Integer, Int*/UInt*,
+        Boolean and Enumeration parameters are set by the call of their type
+        (fmi2SetInteger, fmi2SetBoolean; fmi3SetInt32, fmi3SetInt64, ...,
+        fmi3SetBoolean), their values rounded to an int or taken as bool(value).
 
         With ``check_ranges=False`` the declared min/max are left for the FMU
         itself to enforce (names and causalities are still checked).
@@ -446,15 +482,13 @@ class FMUPlant:
             self._initialized = True
             if self.fmi_version == 3:
                 fmu.enterInitializationMode(tolerance=self.tolerance, startTime=start_time)
-                for typ, setter in (("Float32", fmu.setFloat32), ("Float64", fmu.setFloat64)):
-                    refs = [vr for (t, vr) in assignments if t == typ]
-                    if refs:
-                        setter(refs, [v for (t, _), vals in assignments.items() if t == typ for v in vals])
             else:
                 fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
                 fmu.enterInitializationMode()
-                if assignments:
-                    fmu.setReal([vr for _, vr in assignments], [vals[0] for vals in assignments.values()])
+            for method, types in _FMI3_SETTERS if self.fmi_version == 3 else _FMI2_SETTERS:
+                keys = [key for key in assignments if key[0] in types]
+                if keys:  # one call per FMI type: its value references, then every value (whole arrays)
+                    getattr(fmu, method)([vr for _, vr in keys], [v for key in keys for v in assignments[key]])
             if len(self._inputs):
                 self._inputs[:] = self._in_fixed  # FMI 3.0 arrays: the elements not driven keep their start
             fmu.exitInitializationMode()

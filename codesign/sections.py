@@ -4,7 +4,6 @@ arithmetic.  The BAT's lead filter (eqs 14-16) and the generic controller's
 derivative, integrator and low-pass are all this section."""
 from __future__ import annotations
 
-import control
 
 __all__ = ["FirstOrderSection"]
 
@@ -34,6 +33,8 @@ class FirstOrderSection:
     """
 
     def __init__(self, num, den, dt: float, method: str = "tustin"):
+        import control  # python-control, imported on first use: it costs seconds at start-up
+
         self.continuous = control.tf(num, den)
         d = control.sample_system(self.continuous, dt, method=method)
         n, m = list(d.num[0][0]), list(d.den[0][0])

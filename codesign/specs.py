@@ -18,9 +18,11 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from .errors import ScenarioError
+from .units import unit_product, unit_ratio
 
 __all__ = ["ParameterSpec", "PlantSpec", "INTERFACES", "INTEGRATORS", "LoopSpec", "ControlSpec", "LOOP_KINDS",
-           "REFERENCES", "LOOP_FIELDS", "ObjectiveSpec", "AdapterSpec", "ControlSetup", "EpisodeConfig", "DesignSpace", "OuterSpec"]
+           "REFERENCES", "LOOP_FIELDS", "ObjectiveSpec", "AdapterSpec", "ControlSetup", "EpisodeConfig", "DesignSpace",
+           "admissible_nearest", "OuterSpec"]
 
 @dataclass(frozen=True)
 class ParameterSpec:
@@ -161,8 +163,9 @@ class ControlSpec:
             for short in lp.fields():
                 pattern, default, lo, hi, kind, text, _ = LOOP_FIELDS[short]
                 unit, factor = {"y": (y_unit, y_factor), "s": ("s", 1.0), "u": (u_unit, 1.0),
-                                "gain": (_ratio(u_si, y_si), 1.0), "gain_i": (_ratio(u_si, y_si + ".s"), 1.0),
-                                "gain_d": (_ratio(u_si + ".s", y_si), 1.0)}[kind]
+                                "gain": (unit_ratio(u_si, y_si), 1.0),
+                                "gain_i": (unit_ratio(u_si, unit_product(y_si, "s")), 1.0),
+                                "gain_d": (unit_ratio(unit_product(u_si, "s"), y_si), 1.0)}[kind]
                 name = pattern.format(lp.name)
                 specs[name] = ParameterSpec(name, default, lo, hi, unit,
                                             f"{text} of loop {lp.name} ({lp.measure} -> {lp.actuate})", factor)
@@ -170,11 +173,6 @@ class ControlSpec:
 
     def adaptable(self) -> tuple:
         return tuple(lp.parameter(s) for lp in self.loops for s in lp.fields() if LOOP_FIELDS[s][6])
-
-
-def _ratio(num, den):
-    num, den = num or "1", den or "1"
-    return num if den == "1" else f"({num})/({den})"
 
 
 @dataclass(frozen=True)
@@ -267,23 +265,55 @@ class EpisodeConfig:
 class DesignSpace:
     """The outer loop's design variables: plant parameters of the FMU and,
     for a simultaneous baseline, controller parameters held fixed during each
-    episode.  Bounds are SI; ``units`` gives (typed unit, factor to SI)."""
+    episode.  Bounds are SI; ``units`` gives (typed unit, factor to SI).
+
+    ``types`` is each variable's FMI type ("Real" for a controller
+    parameter) and ``values`` its admissible values: None for a continuous
+    axis; for a discrete one (an Integer/Int*/UInt*, Boolean or Enumeration
+    plant parameter) the values in [lower, upper] in increasing order, a
+    ``range`` of an integer axis, ``(False, True)`` of a boolean and the
+    item values (ints) of an enumeration.  Both default to every variable
+    floating-point."""
     names: tuple
     kinds: tuple      # "plant" or "controller" per name
     lower: tuple
     upper: tuple
     units: tuple
+    types: tuple = ()   # () : "Real" for every name
+    values: tuple = ()  # () : None (continuous) for every name
+
+    def __post_init__(self):
+        self.types = tuple(self.types) or ("Real",) * len(self.names)
+        self.values = tuple(self.values) or (None,) * len(self.names)
+
+    @property
+    def discrete(self) -> tuple:
+        """True per variable whose axis is discrete."""
+        return tuple(v is not None for v in self.values)
 
     def typed(self, point) -> dict:
-        """SI values -> the values as typed (degrees for angles)."""
-        return {n: float(v) / u[1] for n, v, u in zip(self.names, point, self.units)}
+        """SI values -> the values as typed (degrees for angles; a discrete
+        variable's admissible value, an int or a bool, nearest to its coordinate)."""
+        return {n: float(v) / u[1] if a is None else admissible_nearest(a, v)
+                for n, v, u, a in zip(self.names, point, self.units, self.values)}
 
     def split(self, point):
-        """SI values -> (plant parameter dict, controller parameter dict)."""
+        """SI values -> (plant parameter dict, controller parameter dict); a
+        discrete variable's value as its type (:func:`admissible_nearest`)."""
         plant, controller = {}, {}
-        for name, kind, value in zip(self.names, self.kinds, point):
-            (plant if kind == "plant" else controller)[name] = float(value)
+        for name, kind, value, admissible in zip(self.names, self.kinds, point, self.values):
+            typed = float(value) if admissible is None else admissible_nearest(admissible, value)
+            (plant if kind == "plant" else controller)[name] = typed
         return plant, controller
+
+
+def admissible_nearest(values, x):
+    """The admissible value of a discrete axis (a ``range`` or a tuple of
+    ints or bools, increasing) nearest to the coordinate ``x``, as its type."""
+    x = float(x)
+    if isinstance(values, range):  # an integer axis: no need to walk a long range
+        return min(max(int(round(x)), values[0]), values[-1])
+    return min(values, key=lambda a: abs(a - x))
 
 
 @dataclass

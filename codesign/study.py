@@ -37,7 +37,7 @@ from .rundir import create_run, load_run, write_result
 from .scenario import Scenario
 from .store import EpisodeRecord, Store
 
-__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config",
+__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
            "format_result"]
 
@@ -229,7 +229,7 @@ def outer_strategy(scenario):
     from .outer import CandidateSet, make_strategy
 
     outer, space = scenario.outer, scenario.design
-    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis)
+    candidates = CandidateSet(space.names, space.lower, space.upper, outer.points_per_axis, space.values)
     return make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
 
 
@@ -261,7 +261,9 @@ def tell_results(strategy, scenario, records):
 
 
 def _final_episodes(scenario):
-    return (1 if scenario.outer.confirm else 0) + (4 if scenario.outer.confirm and scenario.outer.compare else 0)
+    plant_only = scenario.adapter is None and "controller" not in scenario.design.kinds
+    cases = 2 if plant_only else 4  # comparison_cases
+    return (1 if scenario.outer.confirm else 0) + (cases if scenario.outer.confirm and scenario.outer.compare else 0)
 
 
 def _noise_variances(scenario, records):
@@ -371,6 +373,8 @@ def _mix_fixed_controller_cases(scenario, best, nominal):
     def mix(plant_from, controller_from):
         return [p if k == "plant" else c for p, c, k in zip(plant_from, controller_from, kinds)]
 
+    if "controller" not in kinds:  # a plant-only design: no controller to mix
+        return [("optimal system", best, {}), ("nominal system", nominal, {})]
     return [("optimal system", best, {}), ("optimal plant, nominal controller", mix(best, nominal), {}),
             ("nominal plant, optimal controller", mix(nominal, best), {}), ("nominal system", nominal, {})]
 
@@ -382,13 +386,14 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
            "fmu": str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
            "objective": {"kind": scenario.objective, "sense": scenario.sense},
            "strategy": {"outer": scenario.outer.strategy, "inner": scenario.adapter.kind if scenario.adapter else None},
-           "seed": scenario.outer.seed, "design_variables": {
-               n: {"kind": k, "lower": lo / u[1], "upper": hi / u[1], "unit": u[0]}
-               for n, k, lo, hi, u in zip(space.names, space.kinds, space.lower, space.upper, space.units)},
+           "seed": scenario.outer.seed, "design_variables": _design_variables(space),
            "iterations": rows, "episodes": {k: totals[k] for k in ("episodes", "ok", "failed", "error", "crashed")},
            "simulated_seconds": totals["simulated_seconds"], "episode_wall_seconds": totals["episode_wall_seconds"],
            "wall_seconds": wall_seconds, "wall_seconds_this_run": wall_this_run, "codesign_version": __version__,
            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    observed = best_observed(scenario, store)
+    if observed is not None:
+        out["best_observed"] = observed
     if not final:
         return out
     plant, controller = space.split(final["design"])
@@ -421,12 +426,60 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
                                           "window": [spec.warmup, spec.warmup + spec.eval_seconds]} if spec else
                                          {"duration": scenario.duration, "window": list(scenario.window)})
     out["best"] = best
+    warning = worse_than_observed(scenario.sense, best.get("objective"), observed)
+    if warning:
+        out["warnings"] = [warning]  # the command line prints it
     return out
+
+
+def worse_than_observed(sense, J, observed) -> str:
+    """A warning when the perceived optimum's J is worse than the best
+    observed episode's (``observed`` of :func:`best_observed`), else ""."""
+    if J is None or observed is None:
+        return ""
+    seen = observed["J"]
+    if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen)):
+        return ""
+    return (f"the perceived optimum's J = {J:.6g} is worse than J = {seen:.6g} observed at "
+            + ", ".join(f"{n} = {v:.5g}" for n, v in observed["design"].items())
+            + f" (iteration {observed['iteration']}); the response surface may be wrong there: run more "
+            "iterations or a larger batch, or take the observed design")
+
+
+def best_observed(scenario, store):
+    """The best successful batch episode of the study: its design (typed),
+    J, iteration (1-based) and slot; None before any."""
+    ok = [r for r in store.episodes("batch") if r.ok]
+    if not ok:
+        return None
+    pick = min if scenario.sense == "min" else max
+    r = pick(ok, key=lambda rec: rec.J)
+    return {"design": scenario.design.typed(r.design), "J": r.J, "iteration": r.iteration + 1, "slot": r.slot,
+            "controller": scenario.typed_controller(r.controller)}
 
 
 def _typed_plant(scenario, plant):
     units = dict(zip(scenario.design.names, scenario.design.units))
-    return {n: v / units[n][1] for n, v in plant.items()}
+    return {n: v if isinstance(v, (bool, int)) else v / units[n][1] for n, v in plant.items()}  # ints, bools as is
+
+
+def _design_variables(space) -> dict:
+    """result.json's design variables: kind, bounds as typed, unit; a discrete one's FMI type and its
+    admissible values as their type (an integer range by its bounds)."""
+    out = {}
+    for n, k, lo, hi, u, t, a in zip(space.names, space.kinds, space.lower, space.upper, space.units, space.types,
+                                     space.values):
+        if a is None:
+            out[n] = {"kind": k, "lower": lo / u[1], "upper": hi / u[1], "unit": u[0]}
+        else:
+            out[n] = {"kind": k, "lower": a[0], "upper": a[-1], "unit": u[0], "type": t,
+                      **({} if isinstance(a, range) else {"values": list(a)})}
+    return out
+
+
+def _cell(value) -> str:
+    """A design value in a table: a bool as true or false, a number to 4 significant digits."""
+    return ("true" if value else "false") if isinstance(value, bool) else f"{value:.4g}"
 
 
 def format_result(result: dict) -> str:
@@ -440,7 +493,7 @@ def format_result(result: dict) -> str:
                 "% reduction"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for row in rows:
-            cells = [str(row["iteration"]), *[f"{row['best_design'][n]:.4g}" for n in design],
+            cells = [str(row["iteration"]), *[_cell(row['best_design'][n]) for n in design],
                      *[f"{row['controller'].get(n, float('nan')):.4g}" for n in controller],
                      f"{row['predicted_J']:.5g}", f"{row['reduced_percent']:.2f}"]
             lines.append("| " + " | ".join(cells) + " |")
@@ -451,6 +504,6 @@ def format_result(result: dict) -> str:
         lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for row in t:
             J = f"{row['J']:.5g}" if row["J"] is not None else f"failed: {row['reason']}"
-            lines.append("| " + " | ".join([row["case"], *[f"{row['plant'][n]:.4g}" for n in plant_names],
+            lines.append("| " + " | ".join([row["case"], *[_cell(row['plant'][n]) for n in plant_names],
                                             *[f"{row['controller'][n]:.4g}" for n in ctrl_names], J]) + " |")
     return "\n".join(lines)

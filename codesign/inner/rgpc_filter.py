@@ -19,7 +19,6 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.blas
 import scipy.linalg.lapack
-from filterpy.kalman import KalmanFilter
 
 from ..kernels import se_kernel
 from .base import DEFAULT_MEMORY_LIMIT, check_length_scales, check_memory, check_positive
@@ -164,6 +163,8 @@ class RGPCFilter:
         K = se_kernel(self.X, self.X, length_scale=self.length_scale, signal_var=self.signal_var)
         if self.L is None:  # depends on the configuration only: factorise once
             self.L, self.jitter_used = _cholesky(K, self.jitter)
+        from filterpy.kalman import KalmanFilter  # imported on first use: it costs seconds at start-up
+
         kf = KalmanFilter(dim_x=s, dim_z=1)
         kf.x = np.full((s, 1), self.prior_mean)
         K += K.T  # exactly symmetric prior covariance

@@ -4,11 +4,38 @@ codesign is tested against FMUs made differently from the bundled BAT.
 
     python tests/fmus/build.py oscillator [--out PATH]     # prints the .fmu path
 
-Variants (the first two are complete FMUs, the others are deliberately
-broken ones for the error tests):
+Complete FMUs:
 
     oscillator       FMI 2.0, model exchange and co-simulation (Oscillator.fmu)
     statespace3      FMI 3.0, model exchange and co-simulation, array parameters (StateSpace3.fmu)
+
+The conformance shapes (tests/test_conformance.py runs every command on
+each); the FMI 2.0 ones share the fmi2 functions of fmi2model/:
+
+    decay            FMI 2.0, model exchange and co-simulation, no inputs and no
+                     units anywhere: dx/dt = -x/tau + b, outputs x, y = x^2 (Decay.fmu)
+    events           FMI 2.0 model exchange: a bouncing ball under a force input F, a
+                     state event (height indicator), a time event (t_release) and a
+                     step event (lift-off); Integer and Boolean outputs (Events.fmu)
+    rigid            FMI 2.0 co-simulation only, canHandleVariableCommunicationStepSize
+                     and canGetAndSetFMUstate false: fmi2DoStep refuses any step but
+                     the DefaultExperiment stepSize 0.01 s; one input, no units (Rigid.fmu)
+    discard          FMI 2.0 co-simulation: x' = a x + u, fmi2DoStep returns fmi2Discard
+                     (and logs why) once |x| exceeds the parameter limit (Discard.fmu)
+    chatty           FMI 2.0 co-simulation that logs through the logger callback on
+                     instantiation, every log_every steps and on termination, whatever
+                     the logging flag; categories in LogCategories (Chatty.fmu)
+    fmi3grid         FMI 3.0, model exchange and co-simulation: a 2 x 3 lookup table
+                     (2-D array parameter) and an Int32 parameter stages (Fmi3Grid.fmu)
+
+Discrete design variables (tests/test_discrete.py):
+
+    gearbox          FMI 2.0, model exchange and co-simulation: a loss set by an Integer
+                     (gears), a Boolean (overdrive) and an Enumeration (shift) parameter
+                     and a Real k, reached by the output y through a lag (Gearbox.fmu)
+
+Deliberately broken variants for the error tests:
+
     oscillator_me    the oscillator with its co-simulation interface removed
     oscillator_cs    the oscillator with its model-exchange interface removed
     oscillator_win   the oscillator with a Windows binary only
@@ -32,14 +59,24 @@ import zipfile
 
 HERE = pathlib.Path(__file__).resolve().parent
 
-#: variant -> (source folder, model identifier, FMI binary folder of this platform, interfaces kept, platform folder)
+#: variant -> (source folder, model identifier, interfaces kept, platform folder of a foreign binary)
 VARIANTS = {
     "oscillator": ("oscillator", "Oscillator", ("ModelExchange", "CoSimulation"), None),
     "oscillator_me": ("oscillator", "Oscillator", ("ModelExchange",), None),
     "oscillator_cs": ("oscillator", "Oscillator", ("CoSimulation",), None),
     "oscillator_win": ("oscillator", "Oscillator", ("ModelExchange", "CoSimulation"), "win64"),
     "statespace3": ("statespace3", "StateSpace3", ("ModelExchange", "CoSimulation"), None),
+    "decay": ("decay", "Decay", ("ModelExchange", "CoSimulation"), None),
+    "events": ("events", "Events", ("ModelExchange",), None),
+    "rigid": ("rigid", "Rigid", ("CoSimulation",), None),
+    "discard": ("discard", "Discard", ("CoSimulation",), None),
+    "chatty": ("chatty", "Chatty", ("CoSimulation",), None),
+    "fmi3grid": ("fmi3grid", "Fmi3Grid", ("ModelExchange", "CoSimulation"), None),
+    "gearbox": ("gearbox", "Gearbox", ("ModelExchange", "CoSimulation"), None),
 }
+
+#: the FMI 2.0 skeleton compiled with every source folder that includes its header
+SKELETON = "fmi2model"
 
 
 def _headers():
@@ -54,10 +91,16 @@ def _cache_root():
     return cache_root() / "test-fmus"
 
 
+def _source_folders(folder):
+    """The variant's folder, and the skeleton's if its C includes it."""
+    uses_skeleton = any(f'#include "{SKELETON}.h"' in c.read_text() for c in (HERE / folder).glob("*.c"))
+    return [HERE / folder] + ([HERE / SKELETON] if uses_skeleton else [])
+
+
 def _digest(variant):
     folder, *_ = VARIANTS[variant]
     h = hashlib.sha256(variant.encode())
-    for path in sorted((HERE / folder).iterdir()):
+    for path in sorted(p for src in _source_folders(folder) for p in src.iterdir()):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     h.update(pathlib.Path(__file__).read_bytes())
@@ -91,9 +134,10 @@ def build(variant: str = "oscillator", out=None) -> pathlib.Path:
                 raise RuntimeError("no C compiler: apt-get install gcc")
             with tempfile.TemporaryDirectory(prefix="codesign-testfmu-") as tmp:
                 lib = pathlib.Path(tmp) / f"{model}.so"
-                sources = sorted(src.glob("*.c"))
+                folders = _source_folders(folder)
+                sources = sorted(c for f in folders for c in f.glob("*.c"))
                 cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-std=c99", f"-I{_headers()}",
-                       *map(str, sources), "-o", str(lib), "-lm"]
+                       *(f"-I{f}" for f in folders), *map(str, sources), "-o", str(lib), "-lm"]
                 proc = subprocess.run(cmd, capture_output=True, text=True)
                 if proc.returncode != 0:
                     raise RuntimeError(f"gcc failed: {' '.join(cmd)}\n{proc.stderr}")
@@ -103,7 +147,7 @@ def build(variant: str = "oscillator", out=None) -> pathlib.Path:
                 with zipfile.ZipFile(staging, "w", zipfile.ZIP_DEFLATED) as zf:
                     zf.writestr("modelDescription.xml", _model_description(md_text, interfaces))
                     zf.write(lib, f"binaries/{platform}/{model}{suffix}")
-                    for source in sources:
+                    for source in sorted(p for f in folders for p in f.glob("*.[ch]")):
                         zf.write(source, f"documentation/sources/{source.name}")
                 target_dir.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(staging, fmu.with_suffix(".tmp"))
