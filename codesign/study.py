@@ -426,16 +426,19 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
                                           "window": [spec.warmup, spec.warmup + spec.eval_seconds]} if spec else
                                          {"duration": scenario.duration, "window": list(scenario.window)})
     out["best"] = best
-    warning = worse_than_observed(scenario.sense, best.get("objective"), observed)
+    warning = worse_than_observed(scenario.sense, best.get("objective"), observed, space.typed(final["design"]))
     if warning:
         out["warnings"] = [warning]  # the command line prints it
     return out
 
 
-def worse_than_observed(sense, J, observed) -> str:
+def worse_than_observed(sense, J, observed, design=None) -> str:
     """A warning when the perceived optimum's J is worse than the best
-    observed episode's (``observed`` of :func:`best_observed`), else ""."""
-    if J is None or observed is None:
+    observed episode's (``observed`` of :func:`best_observed`) at another
+    design, else "".  ``design``: the perceived optimum, typed (at the same
+    design the two J differ only by how they were measured: an adaptive
+    batch episode against the fixed-parameter one)."""
+    if J is None or observed is None or (design is not None and observed["design"] == design):
         return ""
     seen = observed["J"]
     if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen)):

@@ -201,6 +201,8 @@ def test_the_perceived_optimum_worse_than_an_observed_design_is_a_warning():
     assert worse_than_observed("max", 1.0, observed) == ""      # higher is better: the optimum is better
     assert worse_than_observed("max", 0.5, observed) != ""
     assert worse_than_observed("min", None, observed) == ""
+    assert worse_than_observed("min", 1.0, observed, {"c": 1.5}) == ""  # the same design, measured otherwise
+    assert worse_than_observed("min", 1.0, observed, {"c": 2.0}) != ""
 
 
 # -- arrays ---------------------------------------------------------------------------------------
