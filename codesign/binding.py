@@ -52,13 +52,17 @@ class Binder:
         source, name, FMU and timing) from the draft."""
         d, case = self.draft, self.case
         label = case.objective_label(d.case_draft, self, self.has_expression)
+        end = d.window[1] if d.window[1] is not None else d.duration
         if not d.window_start_given:
-            d.window[0] = case.default_window_start(d.case_draft)
-        start, end = d.window[0], d.window[1] if d.window[1] is not None else d.duration
+            d.window[0] = case.default_window_start(d.case_draft, min(end, d.duration))
+        start = d.window[0]
         if not 0 <= start < end <= d.duration:
+            needed = max(end if d.window[1] is not None else start + d.dt, start + d.dt)
+            hint = (f": the window set in the scenario needs a duration of at least {needed:g} s"
+                    if 0 <= start < end and d.duration < needed else "")
             self.errors.append(ScenarioError(
                 self.source, "objective.window_start",
-                f"evaluation window [{start:g}, {end:g}] s must lie inside the episode [0, {d.duration:g}] s"))
+                f"evaluation window [{start:g}, {end:g}] s must lie inside the episode [0, {d.duration:g}] s{hint}"))
         scenario.window, scenario.objective = (start, end), label
         desc = self.guard(self.describe, scenario)
         if desc is not None:
@@ -103,15 +107,37 @@ class Binder:
     def check_interface(self, scenario, desc):
         d = self.draft
         try:
-            desc.interface_for(d.interface, d.integrator)
+            interface = desc.interface_for(d.interface, d.integrator)
         except FMUError as exc:
             where = ("plant.interface" if d.interface else "plant.integrator") if (
                 d.interface or d.integrator) and "no binary" not in str(exc) else "plant.fmu"
             raise ScenarioError(self.source, where, str(exc)) from None
+        if interface == "co_simulation":
+            self.check_fixed_step(desc.model_description)
         mapping = tuple((n, t) for n, (_, t, _) in d.plant_map.items() if t != n)
         units = tuple((n, u) for n, (_, _, u) in d.plant_map.items() if u is not None)
         if d.interface or d.integrator or d.tolerance is not None or mapping or units:
             scenario.plant_spec = PlantSpec(d.interface, d.integrator, d.tolerance, mapping, units)
+
+    def check_fixed_step(self, md):
+        """A co-simulation FMU that cannot vary its communication step (FMI
+        2.0 default; Simulink-style fixed-step exports) is stepped at a
+        multiple of its declared step, or the first doStep fails."""
+        if getattr(md.coSimulation, "canHandleVariableCommunicationStepSize", True):
+            return
+        try:
+            step = float(getattr(md.defaultExperiment, "stepSize", None) or "nan")
+        except ValueError:
+            return
+        if not step > 0:
+            return
+        d = self.draft
+        ratio = d.dt / step
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ScenarioError(self.source, d.dt_where or "control.dt",
+                                f"{d.dt:g} s: the FMU cannot vary its communication step "
+                                f"(canHandleVariableCommunicationStepSize = false) and declares a step of {step:g} s "
+                                f"(DefaultExperiment stepSize): use {step:g} s or a whole multiple of it")
 
     # -- names against the FMU -------------------------------------------------
 
@@ -158,6 +184,12 @@ class Binder:
                                 f"{',1' * (len(info.shape) - 1)}]")
         return ref
 
+    def require_numbers(self, where, what, value):
+        """Refuses true/false and item names where the variable takes numbers."""
+        for v in value if isinstance(value, list) else [value]:
+            if isinstance(v, (bool, str)):
+                raise ScenarioError(self.source, where, f"{what}: expected a number, got {v!r}")
+
     def check_fmu_range(self, ref, where, value):
         """A typed value (or list of them for a whole array) -> internal, inside the declared range."""
         info = ref.info
@@ -195,6 +227,7 @@ class Binder:
             raise ScenarioError(self.source, where, f"{ref.name} is an array of shape "
                                 f"{'x'.join(map(str, ref.info.shape))}; the list is {'x'.join(map(str, shape))}")
         if ref.info.type in FLOAT_TYPES:
+            self.require_numbers(where, f"{ref.name} is a {ref.info.type} parameter", value)
             scenario.plant[name] = self.check_fmu_range(ref, where, value)
         elif isinstance(value, list):
             raise ScenarioError(self.source, where, f"{ref.name} is an {ref.info.type} parameter: give its "
@@ -308,6 +341,7 @@ class Binder:
                     if name in adapted:
                         raise ScenarioError(self.source, where, f"{name} is adapted by the inner loop "
                                             "([inner.parameters]); a design variable is held fixed in each episode")
+                    self.require_numbers(where, f"{name} is a controller parameter", [lo, hi])
                     bounds = [spec.checked_si(self.source, where, v) for v in (lo, hi)]
                     unit = (spec.unit, spec.factor)
                     kinds.append("controller")
@@ -318,9 +352,13 @@ class Binder:
                     self.claim(ref, name, where)
                     fmi_type = ref.info.type
                     if fmi_type in FLOAT_TYPES:
+                        self.require_numbers(where, f"{ref.name} is a {fmi_type} parameter", [lo, hi])
                         bounds = [self.check_fmu_range(ref, where, v) for v in (lo, hi)]
                     else:
                         bounds, admissible = self.discrete(ref, desc, where, lo, hi)
+                        if not bounds[0] < bounds[1]:
+                            raise ScenarioError(self.source, where, f"the lower bound {lo!r} must come before the "
+                                                f"upper bound {hi!r} (their values are {bounds[0]:g} and {bounds[1]:g})")
                     unit = (ref.unit.name, ref.unit.factor)
                     kinds.append("plant")
                     if name not in scenario.plant and (ref.info.name != name or ref.index is not None
@@ -351,6 +389,11 @@ class Binder:
         """(bounds, admissible values) of an integer, boolean or enumeration
         plant parameter between typed ``lo`` and ``hi`` (equal for one value)."""
         info, kind = ref.info, ref.info.type
+        for v in (lo, hi):
+            if (isinstance(v, str) and kind != "Enumeration") or (isinstance(v, bool) and kind != "Boolean"):
+                expected = {"Boolean": "true or false (or 1 or 0)", "Enumeration": "an item's name or value"}
+                raise ScenarioError(self.source, where, f"{ref.name} is an {kind} parameter: expected "
+                                    f"{expected.get(kind, 'a whole number')}, got {v!r}")
         if not ref.unit.identity:
             raise ScenarioError(self.source, where, f"{ref.name} is an {kind} parameter: it takes no unit "
                                 "conversion")

@@ -84,6 +84,7 @@ class Draft:
     name: str
     fmu: str = BUNDLED_BAT
     dt: float = 0.025
+    dt_where: str | None = None   # the field that set dt (None: the default)
     duration: float = 90.0
     window: list = field(default_factory=lambda: [30.0, None])
     window_start_given: bool = False
@@ -155,7 +156,7 @@ class Reader:
         if name == "duration":
             d.duration = value
         elif name == "dt":
-            d.dt = value
+            d.dt, d.dt_where = value, where
         elif name == "window_start":
             d.window[0] = value
             d.window_start_given = True
@@ -242,7 +243,7 @@ class Reader:
         (nested lists, row-major, for a multi-dimensional one)."""
         d = self.draft
         if not isinstance(value, list):
-            d.plant_typed[name] = (where, self.number(where, value))
+            d.plant_typed[name] = (where, self.plant_scalar(where, value))
             return
         numbers, shape = self.array(where, value)
         d.plant_typed[name] = (where, numbers)
@@ -250,6 +251,16 @@ class Reader:
             d.plant_shapes[name] = shape
         else:
             d.plant_shapes.pop(name, None)
+
+    def plant_scalar(self, where, value):
+        """A number, true/false (a Boolean parameter) or a name (an
+        enumeration item); the binding pass checks it against the FMU type."""
+        if isinstance(value, bool) or (isinstance(value, str) and value.strip()):
+            return value.strip() if isinstance(value, str) else value
+        if not isinstance(value, (int, float)):
+            raise ScenarioError(self.source, where, f"expected a number, true/false or an enumeration item's "
+                                f"name, got {type(value).__name__} {value!r}")
+        return self.number(where, value)
 
     def array(self, where, value):
         """(the numbers row-major, the shape) of a possibly nested list."""
@@ -308,8 +319,8 @@ class Reader:
         where = f"design.{name}"
         if not isinstance(bounds, list) or len(bounds) != 2:
             raise ScenarioError(self.source, where, "expected [lower, upper]")
-        lo, hi = (self.number(where, v) for v in bounds)
-        if not lo < hi:
+        lo, hi = (self.plant_scalar(where, v) for v in bounds)
+        if not any(isinstance(v, str) for v in (lo, hi)) and not lo < hi:  # item names: ordered when bound
             raise ScenarioError(self.source, where, f"lower bound {lo:g} must be below the upper bound {hi:g}")
         self.draft.design_typed[name] = (where, lo, hi)
 
@@ -417,11 +428,15 @@ class Reader:
                                     "or [[1, 0], [0, 1]]") from None
             self.set_plant_value(where, name, value)
             return
+        d = self.draft
         try:
             value = float(text)
         except ValueError:
-            raise ScenarioError(self.source, where, f"{text!r} is not a number") from None
-        d = self.draft
+            if name in d.case.known_names(d.case_draft) or name in ("duration", "dt", "window_start", "window_end"):
+                raise ScenarioError(self.source, where, f"{text!r} is not a number") from None
+            word = text.strip()  # a Boolean parameter's true/false or an enumeration item's name
+            self.set_plant_value(where, name, {"true": True, "false": False}.get(word, word))
+            return
         if name in ("duration", "dt", "window_start", "window_end") and name not in d.case.known_names(d.case_draft):
             self.set_timing(where, name, value)
         elif not d.case.set_value(d.case_draft, self, where, name, value):

@@ -12,7 +12,7 @@ import numpy as np
 from .episode import episode_outcome, run_episode_on
 from .scenario import ScenarioError, load_scenario
 
-__all__ = ["GridAxis", "parse_axis", "run_sweep", "format_table"]
+__all__ = ["GridAxis", "parse_axis", "run_sweep", "format_table", "failure_lines", "best", "reduce_best", "write_csv"]
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +139,12 @@ def format_table(rows, value="J") -> str:
     lines = [f"| {', '.join(names)} | {value} |", "|---|---|"]
     lines += [f"| {', '.join(f'{p[n]:g}' for n in names)} | {cell(r)} |" for p, r in rows]
     return "\n".join(lines)
+
+
+def failure_lines(rows) -> list:
+    """One line per failed point of the grid: its values and the reason."""
+    return [f"- failed at {', '.join(f'{k} = {v:g}' for k, v in point.items())}: {result.reason}"
+            for point, result in rows if not result.ok]
 
 
 def best(rows, sense):

@@ -247,7 +247,7 @@ SHAPES = {
     "decay_me": Shape("decay", "Decay", ("tau", "x", "y"), DECAY, "tau", "tau=0.5,3.0", interface=ME),
     "events": Shape("events", "Events", ("F", "h", "bounces", "released"), EVENTS, "m", "m=0.5,2.0", adapt=EVENTS),
     "rigid": Shape("rigid", "Rigid", ("T", "u", "y"), RIGID, "T", "T=0.2,2.0", adapt=RIGID,
-                   refused=("episode_other_step", [], ("dt = 0.01 ", "dt = 0.02 "))),
+                   refused=("episode_other_step", [], ("dt = 0.01 ", "dt = 0.015 "))),
     "discard": Shape("discard", "Discard", ("a", "limit", "x"), DISCARD, "a", "a=-1.0,1.0", adapt=DISCARD_ADAPT,
                      refused=("episode_discarded", ["--set", "a=1.2"], None)),
     "chatty": Shape("chatty", "Chatty", ("log_every", "P", "T"), CHATTY, "k", "k=1.0,10.0", adapt=CHATTY),
@@ -510,7 +510,8 @@ def test_discard_some_designs_fail_mid_run_and_the_study_goes_on(outcomes, shape
     _, folder = succeeded(outcomes, shape, "run")
     result = json.loads((folder / "run" / "result.json").read_text())
     assert result["best"]["plant"]["a"] < 0.55
-    assert "1 failed" in (folder / "sweep" / "sweep.md").read_text()
+    sweep_md = (folder / "sweep" / "sweep.md").read_text()
+    assert "1 failed" in sweep_md and "- failed at a = 1: " in sweep_md and "exceeds limit = 3" in sweep_md
     rows = (folder / "sweep" / "sweep.csv").read_text().splitlines()
     assert rows[2].startswith("1.0,failed,") and "exceeds limit = 3" in rows[2]   # a = 1 reaches |x| = 3 after ln 3 s
 
@@ -526,7 +527,8 @@ def test_discard_a_design_that_fails_mid_run_is_one_line_with_the_fmus_reason(ou
 def test_rigid_a_communication_step_other_than_its_own_is_refused_in_one_line(outcomes, shape):
     outcome, _ = outcome_of(outcomes, shape, "episode_other_step")
     line = refusal_line(outcome)
-    assert "fmi2DoStep" in line and "0.02" in line and "0.01" in line, line
+    assert "control.dt: 0.015 s: the FMU cannot vary its communication step" in line, line
+    assert "declares a step of 0.01 s (DefaultExperiment stepSize)" in line, line
 
 
 @pytest.mark.parametrize("shape", ["chatty"])

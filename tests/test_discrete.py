@@ -350,3 +350,39 @@ def test_value_references_are_numbered_per_base_type_in_fmi2(gearbox, tmp_path):
     path.write_text(scenario_text(shared, "k = [0.0, 1.0]", parameters="gears = 4"))
     sc = load_scenario(path)
     assert sc.plant["gears"] == 4 and sc.design.names == ("k",)
+
+
+def test_booleans_and_item_names_are_written_as_toml_and_on_the_command_line(gearbox, tmp_path):
+    """true/false for a Boolean and an enumeration item by name, in [plant.parameters], in [design]
+    bounds and in --set, read as the same typed values as 1/0 and the item's number."""
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(gearbox, 'shift = ["manual", "sequential"]\nk = [0.0, 1.0]',
+                                  parameters='overdrive = true'))
+    s = load_scenario(path)
+    assert s.plant["overdrive"] is True
+    index = s.design.names.index("shift")
+    assert (s.design.lower[index], s.design.upper[index], s.design.values[index]) == (1, 4, (1, 2, 4))
+    s = load_scenario(path, assignments=["overdrive=false", "shift=automatic"])
+    assert s.plant["overdrive"] is False and s.plant["shift"] == 2
+
+
+@pytest.mark.parametrize("design, parameters, field, reason", [
+    ("k = [0.0, 1.0]", 'gears = "five"', "plant.parameters.gears",
+     "gears is an Integer parameter: expected a whole number, got 'five'"),
+    ("k = [0.0, 1.0]", "shift = true", "plant.parameters.shift",
+     "shift is an Enumeration parameter: expected an item's name or value, got True"),
+    ("k = [0.0, 1.0]", 'shift = "reverse"', "plant.parameters.shift",
+     "'reverse' is not an item of shift's enumeration ShiftMode: its items are manual = 1, automatic = 2"),
+    ('k = ["low", "high"]', "", "design.k", "k is a Real parameter: expected a number, got 'low'"),
+    ('shift = ["sequential", "manual"]', "", "design.shift",
+     "the lower bound 'sequential' must come before the upper bound 'manual' (their values are 4 and 1)"),
+    ("k = [0.0, 1.0]", "overdrive = [true]", "plant.parameters.overdrive[1]", "expected a number"),
+])
+def test_a_boolean_or_name_where_the_fmu_type_takes_none_is_one_line(gearbox, tmp_path, design, parameters,
+                                                                      field, reason):
+    path = tmp_path / "s.toml"
+    path.write_text(scenario_text(gearbox, design, parameters=parameters))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    err = info.value
+    assert len(err.errors) == 1 and err.field == field and reason in err.reason, str(err)

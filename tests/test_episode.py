@@ -203,3 +203,23 @@ def test_settle_moves_the_evaluation_window_after_convergence(bat_fmu):
     assert plain.simulated_seconds == pytest.approx(plain.convergence_time + eval_seconds, abs=0.03)
     assert settled.simulated_seconds == pytest.approx(settled.convergence_time + 15.0 + eval_seconds, abs=0.03)
     assert settled.J != plain.J
+
+
+def test_a_short_episode_scales_the_default_window_and_an_explicit_one_names_the_duration_it_needs(tmp_path):
+    """The BAT's default window leaves out the 30 s start-up transient; a 20 s
+    episode leaves out its first third instead.  A window the scenario sets
+    is kept, and a duration too short for it is refused with the one that fits."""
+    sc = load_scenario(None, assignments=["duration=20"])
+    assert sc.window == pytest.approx((20 / 3, 20))
+    assert load_scenario(None, assignments=["duration=120"]).window == (30.0, 120.0)
+    path = tmp_path / "window.toml"
+    path.write_text("[objective]\nwindow_start = 30\nwindow_end = 60\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, assignments=["duration=40"])
+    assert info.value.field == "objective.window_start"
+    assert "a duration of at least 60 s" in info.value.reason, str(info.value)
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", "--duration", "20",
+                           "--out", str(tmp_path / "short")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "short" / "summary.json").read_text())
+    assert summary["status"] == "ok" and math.isfinite(summary["J"])

@@ -114,8 +114,9 @@ class Case(ABC):
         """Whether a [design] name may be a controller parameter (else the FMU's)."""
 
     @abstractmethod
-    def default_window_start(self, draft) -> float:
-        """The evaluation window's start when the scenario gives none, s."""
+    def default_window_start(self, draft, window_end: float) -> float:
+        """The evaluation window's start when the scenario gives none, s
+        (below ``window_end``: a default that fits any episode)."""
 
     @abstractmethod
     def objective_label(self, draft, reader, has_expression: bool) -> str:

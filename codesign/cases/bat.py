@@ -25,6 +25,7 @@ BAT_INPUTS = ("u_center", "u_stbd", "u_port", "rudder", "v_wind_x", "v_wind_y", 
 TRACE_OUTPUTS = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "Theta", "Phi", "Psi", "L_t",
                  "theta_p", "phi_p", "alpha", "beta", "v_app", "power_factor", "tension")
 OBJECTIVES = ("quality_of_flight", "power_factor")
+START_TRANSIENT = 30.0  # s of the start-up left out of the index when the scenario sets no window
 DEFAULT_OBJECTIVE = {"stationary": "quality_of_flight", "squarewave": "power_factor", "crosswind": "power_factor"}
 
 
@@ -158,8 +159,10 @@ class BatFlight(Case):
     def is_controller_parameter(self, draft, name):
         return name in CONTROLLER_PARAMETERS
 
-    def default_window_start(self, draft):
-        return 30.0  # s of the BAT's start-up transient left out of the index
+    def default_window_start(self, draft, window_end):
+        # the BAT's start-up transient (30 s) is left out of the index; a short
+        # episode (``codesign episode --duration 20``) leaves out its first third
+        return min(START_TRANSIENT, window_end / 3.0)
 
     def objective_label(self, draft, reader, has_expression):
         if has_expression:

@@ -162,7 +162,7 @@ class GenericCase(Case):
     def is_controller_parameter(self, draft, name):
         return True  # every name but the FMU's: the plant map decides the rest
 
-    def default_window_start(self, draft):
+    def default_window_start(self, draft, window_end):
         return 0.0
 
     def objective_label(self, draft, reader, has_expression):
