@@ -15,6 +15,7 @@ it for the report; resume and export turn them into their errors.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -55,24 +56,31 @@ def file_sha256(path) -> str:
 
 def create_run(scenario, run_dir) -> Store:
     """Creates the run directory's store for a new study of ``scenario``
-    and records the scenario as run (StoreError if it holds a study)."""
-    store = Store(run_dir, create=True)
+    and records the scenario as run, in one step (StoreError if it holds a
+    study or another process holds its lock).  The store is returned open,
+    holding the directory's lock."""
     source = pathlib.Path(scenario.source)
     fmu = scenario.fmu if scenario.fmu.startswith("bundled:") else str(pathlib.Path(scenario.fmu).resolve())
     # absolute paths: a resume may run from another directory
-    store.set_meta(scenario_text=scenario.text, scenario_source=str(source.resolve()) if source.is_file() else
-                   scenario.source, overrides=scenario.overrides, fmu=fmu,
-                   fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
-                   codesign_version=__version__, started=time.time())
-    return store
+    meta = dict(scenario_text=scenario.text, scenario_source=str(source.resolve()) if source.is_file() else
+                scenario.source, overrides=scenario.overrides, fmu=fmu,
+                fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
+                codesign_version=__version__, started=time.time())
+    return Store(run_dir, create=True, meta=meta)
 
 
 def write_result(run_dir, result: dict) -> pathlib.Path:
     """Writes RUN_DIR/result.json atomically; returns its path."""
     path = pathlib.Path(run_dir) / RESULT_NAME
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+    try:
+        tmp.write_text(json.dumps(_finite(result), indent=2, allow_nan=False) + "\n")
+        tmp.replace(path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise RunDirError(f"{path}: cannot write the study's result ({exc.strerror}); the episodes are in the "
+                          "store: make the directory writable and run `codesign resume` on it") from None
     return path
 
 
@@ -163,8 +171,9 @@ class StudyRun:
         self.close()
 
 
-def load_run(run_dir) -> StudyRun:
-    """Reads a run directory (study.sqlite, result.json if present).
+def load_run(run_dir, exclusive=False) -> StudyRun:
+    """Reads a run directory (study.sqlite, result.json if present);
+    ``exclusive``: to write it (resume), holding the directory's lock.
 
     The scenario is the stored text with the stored overrides and seed,
     bound to the study's FMU: result.json's, else the stored one (the
@@ -179,7 +188,7 @@ def load_run(run_dir) -> StudyRun:
     """
     run_dir = pathlib.Path(run_dir)
     result = read_result(run_dir)
-    store = Store(run_dir)
+    store = Store(run_dir, exclusive=exclusive)
     try:
         meta = {k: v for k in _META_KEYS for v in [store.meta(k)] if v is not None}
         rows = store.iterations()

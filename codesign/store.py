@@ -4,20 +4,31 @@ episode as soon as it ends and every finished iteration, so that a study
 killed at any moment resumes without rerunning a finished episode.
 
 Only the study's main process writes; workers return their results to it.
+A writer holds the run directory's lock (:class:`RunLock`) for as long as
+the store is open, so a second run or resume of the same directory is
+refused instead of running the same episodes twice.  A new store is written
+whole (schema and metadata) under another name and renamed into place, so
+a killed start leaves no half-made store behind.  Every write first checks
+that the file is still the one opened: a store deleted or replaced mid-run
+stops the run rather than losing its episodes without a word.
 """
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import pathlib
 import sqlite3
+import sys
 import time
 from dataclasses import dataclass, field
 
 from .errors import CodesignError
 
-__all__ = ["Store", "StoreError", "EpisodeRecord", "STORE_NAME"]
+__all__ = ["Store", "StoreError", "EpisodeRecord", "RunLock", "STORE_NAME", "LOCK_NAME"]
 
 STORE_NAME = "study.sqlite"
+LOCK_NAME = ".codesign.lock"
 SCHEMA_VERSION = 1
 
 _SCHEMA = """
@@ -76,37 +87,124 @@ class EpisodeRecord:
         return self.status == "ok"
 
 
-class Store:
-    """Open (``create=True``: create) the store of a run directory."""
+class RunLock:
+    """The exclusive lock of a run directory (an flock on RUN_DIR/.codesign.lock,
+    released when the process ends, however it ends), naming its holder."""
 
-    def __init__(self, run_dir, create=False):
+    def __init__(self, run_dir):
+        self.path = pathlib.Path(run_dir) / LOCK_NAME
+        flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | getattr(os, "O_NOFOLLOW", 0)
+        try:
+            fd = os.open(self.path, flags, 0o600)
+        except OSError as exc:
+            raise StoreError(f"{self.path}: cannot open the run directory's lock ({exc.strerror}); "
+                             "check the directory's permissions") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.pread(fd, 512, 0).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise StoreError(f"{self.path.parent}: in use by {holder}; wait for it to end (or stop it), "
+                             "then resume") from None
+        os.ftruncate(fd, 0)
+        command = " ".join(["codesign", *sys.argv[1:3]]) if sys.argv and sys.argv[0] else "python"
+        os.pwrite(fd, f"process {os.getpid()} ({command}, since {time.strftime('%Y-%m-%d %H:%M:%S')})".encode(), 0)
+        self.fd = fd
+
+    def release(self):
+        if self.fd is not None:
+            os.close(self.fd)  # closing the descriptor releases the flock
+            self.fd = None
+
+
+class Store:
+    """Open the store of a run directory.
+
+    ``create=True`` creates it, with ``meta`` written in the same
+    transaction (StoreError if the directory holds one); ``exclusive=True``
+    opens an existing one for writing.  Both take the directory's
+    :class:`RunLock` first and hold it until :meth:`close`.  Without either
+    the store is opened to read it (report, export) beside a running study."""
+
+    def __init__(self, run_dir, create=False, meta=None, exclusive=False):
         self.run_dir = pathlib.Path(run_dir)
         self.path = self.run_dir / STORE_NAME
+        self.lock = None
         if create:
-            if self.path.exists():
-                raise StoreError(f"{self.run_dir}: already holds a study ({STORE_NAME}); continue it with "
-                                 f"`codesign resume {self.run_dir}` or choose another --out")
-            self.run_dir.mkdir(parents=True, exist_ok=True)
+            try:
+                self.run_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise StoreError(f"{self.run_dir}: cannot create the run directory ({exc.strerror})") from None
         elif not self.path.is_file():
             raise StoreError(f"{self.run_dir}: no study here ({STORE_NAME} not found)")
-        self._db = sqlite3.connect(self.path, isolation_level=None)
+        if create or exclusive:
+            self.lock = RunLock(self.run_dir)
         try:
+            if create:
+                self._create(meta or {})
+            self._open()
+        except BaseException:
+            if self.lock is not None:
+                self.lock.release()
+            raise
+
+    def _create(self, meta):
+        if self.path.exists():
+            raise StoreError(f"{self.run_dir}: already holds a study ({STORE_NAME}); continue it with "
+                             f"`codesign resume {self.run_dir}` or choose another --out")
+        staging = self.run_dir / f"{STORE_NAME}.new"  # a killed start leaves only this, removed here next time
+        for stale in (staging, *(staging.with_name(staging.name + s) for s in ("-journal", "-wal", "-shm"))):
+            stale.unlink(missing_ok=True)
+        try:
+            db = sqlite3.connect(staging, isolation_level=None)
+            try:
+                db.executescript(_SCHEMA)
+                with db:
+                    db.executemany("INSERT INTO meta VALUES (?, ?)", [
+                        (k, json.dumps(v)) for k, v in {"schema_version": SCHEMA_VERSION, "created": time.time(),
+                                                        **meta}.items()])
+            finally:
+                db.close()
+            os.rename(staging, self.path)
+        except (OSError, sqlite3.Error) as exc:
+            staging.unlink(missing_ok=True)
+            raise StoreError(f"{self.path}: cannot create the store ({getattr(exc, 'strerror', None) or exc})") \
+                from None
+
+    def _open(self):
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None)
+            self.identity = _identity(self.path)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a killed process loses nothing committed
             self._db.executescript(_SCHEMA)
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path}: not a codesign store ({exc})") from None
-        if create:
-            self.set_meta(schema_version=SCHEMA_VERSION, created=time.time())
-        elif self.meta("schema_version") != SCHEMA_VERSION:
+        if self.meta("schema_version") != SCHEMA_VERSION:
             raise StoreError(f"{self.path}: store schema version {self.meta('schema_version')!r}, "
                              f"this codesign reads version {SCHEMA_VERSION}")
 
     def close(self):
         self._db.close()
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+    def check_same(self):
+        """StoreError unless the store file is still the one opened (not
+        deleted, moved away or replaced since)."""
+        try:
+            now = _identity(self.path)
+        except OSError:
+            now = None
+        if now != self.identity:
+            what = "was deleted" if now is None else "was replaced by another file"
+            raise StoreError(f"{self.path} {what} while the study ran: stopped without writing result.json; "
+                             "the episodes written since are lost")
 
     # -- metadata ------------------------------------------------------
     def set_meta(self, **values):
+        self.check_same()
         with self._db:
             self._db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                                  [(k, json.dumps(v)) for k, v in values.items()])
@@ -117,6 +215,7 @@ class Store:
 
     # -- batches -------------------------------------------------------
     def save_batch(self, iteration, points):
+        self.check_same()
         with self._db:
             self._db.execute("INSERT INTO batches VALUES (?, ?, ?)",
                              (iteration, json.dumps([list(map(float, p)) for p in points]), time.time()))
@@ -126,10 +225,13 @@ class Store:
         return None if row is None else json.loads(row[0])
 
     # -- episodes ------------------------------------------------------
-    def save_episode(self, r: EpisodeRecord):
+    def save_episode(self, r: EpisodeRecord, replace=False):
+        """Stores an episode; ``replace``: over a stored attempt of the same
+        (role, iteration, slot) whose worker died (a retry)."""
+        self.check_same()
         with self._db:
             self._db.execute(
-                "INSERT INTO episodes VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                f"INSERT {'OR REPLACE ' if replace else ''}INTO episodes VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (r.role, r.iteration, r.slot, json.dumps(list(map(float, r.design))), r.status, r.J,
                  r.optimum_variance, json.dumps(r.controller), r.convergence_time, r.reason, r.seed,
                  r.simulated_seconds, r.wall_seconds, json.dumps(r.summary), time.time()))
@@ -156,6 +258,7 @@ class Store:
 
     # -- iterations ----------------------------------------------------
     def save_iteration(self, iteration, summary: dict):
+        self.check_same()
         with self._db:
             self._db.execute("INSERT OR REPLACE INTO iterations VALUES (?, ?, ?)",
                              (iteration, json.dumps(summary), time.time()))
@@ -172,3 +275,9 @@ class Store:
                 "error": counts.get("error", 0), "crashed": counts.get("crashed", 0),
                 "simulated_seconds": float(sum(s or 0.0 for _, _, s, _ in rows)),
                 "episode_wall_seconds": float(sum(w or 0.0 for _, _, _, w in rows))}
+
+
+def _identity(path):
+    """(device, inode) of a file: a file deleted and made again under the same name differs."""
+    st = os.stat(path)
+    return st.st_dev, st.st_ino

@@ -37,11 +37,13 @@ from .rundir import create_run, load_run, write_result
 from .scenario import Scenario
 from .store import EpisodeRecord, Store
 
-__all__ = ["StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
+__all__ = ["CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
            "format_result"]
 
 log = logging.getLogger(__name__)
+
+CRASH_ATTEMPTS = 3  # runs of an episode whose worker process died before it counts as crashed
 
 
 class StudyError(CodesignError, RuntimeError):
@@ -68,7 +70,7 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
 
 def resume_study(run_dir):
     """Opens a stopped study: (store, scenario as it was run)."""
-    run = load_run(run_dir)
+    run = load_run(run_dir, exclusive=True)
     try:
         if run.scenario is None:
             raise run.scenario_error
@@ -115,25 +117,58 @@ def _episode_task(fmu_path, item):
 
 
 class _Episodes:
-    """Runs a study's episodes on the executor, storing each result as it ends."""
+    """Runs a study's episodes on the executor, storing each result as it ends.
+
+    An episode whose worker process died is stored as "crashed" with its
+    attempt count and run again, up to CRASH_ATTEMPTS attempts in all (in
+    this run or, after a kill, by resume): a one-off kill (out-of-memory,
+    a signal) costs a rerun, not a design; a crash that repeats stays
+    crashed and out of the response surface."""
 
     def __init__(self, scenario, store, executor, progress):
         self.store, self.executor, self.progress = store, executor, progress
         self.fmu = str(scenario.fmu_path())
 
-    def run(self, role, iteration, jobs):
-        """jobs: list of (slot, point, seed, config).  Returns {slot: EpisodeRecord}."""
-        records = {}
-        if not jobs:
-            return records
-        by_index = list(jobs)
-        for index, outcome in self.executor.map(_episode_task, [j[3] for j in by_index], shared_file=self.fmu):
-            slot, point, seed, _ = by_index[index]
-            record = _record(role, iteration, slot, point, seed, outcome)
-            self.store.save_episode(record)
-            records[slot] = record
-            self.progress.episode_done(record)
+    def run(self, role, iteration, jobs, attempts=None):
+        """jobs: list of (slot, point, seed, config); ``attempts``: {slot:
+        attempts already made} of crashed ones being rerun.  Returns
+        {slot: EpisodeRecord}."""
+        records, attempts = {}, dict(attempts or {})
+        pending = list(jobs)
+        while pending:
+            retry = []
+            for index, outcome in self.executor.map(_episode_task, [j[3] for j in pending], shared_file=self.fmu):
+                slot, point, seed, _ = job = pending[index]
+                record = _record(role, iteration, slot, point, seed, outcome)
+                made = attempts.get(slot, 0) + 1
+                if record.status == "crashed":
+                    record.summary["attempts"] = made
+                    if made < CRASH_ATTEMPTS:
+                        retry.append(job)
+                        log.warning("%s episode %d.%d: %s; running it again (attempt %d of %d)", role,
+                                    iteration + 1, slot + 1, record.reason, made + 1, CRASH_ATTEMPTS)
+                    else:
+                        record.reason = f"{record.reason} ({made} attempts)"
+                self.store.save_episode(record, replace=slot in attempts)
+                attempts[slot] = made
+                if record.status != "crashed" or made >= CRASH_ATTEMPTS:
+                    records[slot] = record
+                    self.progress.episode_done(record)
+            pending = retry
         return records
+
+
+def finished_episodes(store, role, iteration) -> tuple:
+    """({slot: record} of the stored episodes that are final, {slot: attempts
+    made} of the crashed ones still to run again)."""
+    done, rerun = {}, {}
+    for r in store.episodes(role, iteration):
+        made = r.summary.get("attempts", CRASH_ATTEMPTS)  # a store of before the retries: final
+        if r.status == "crashed" and made < CRASH_ATTEMPTS:
+            rerun[r.slot] = made
+        else:
+            done[r.slot] = r
+    return done, rerun
 
 
 def _adapter_settings(kind):
@@ -181,10 +216,10 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
                 status = "stopped" if iteration == 0 else "done"
                 break
             store.save_batch(iteration, points)
-        done = {r.slot: r for r in store.episodes("batch", iteration)}
+        done, rerun = finished_episodes(store, "batch", iteration)
         jobs = [(slot, p, seed, episode_config(scenario, p, seed)) for slot, p in enumerate(points)
                 if slot not in done for seed in [_episode_seed(outer.seed, iteration, slot)]]
-        done.update(episodes.run("batch", iteration, jobs))
+        done.update(episodes.run("batch", iteration, jobs, rerun))
         results = [done[slot] for slot in range(len(points))]
         ok, failed = tell_results(strategy, scenario, results)
         if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
@@ -218,6 +253,7 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
     store.set_meta(wall_seconds=wall_before + wall)
     result = _result(scenario, store, status, reason, rows, final, wall_before + wall, wall)
     status, reason = result["status"], result["reason"]
+    store.check_same()  # the store is the truth: no result.json for episodes it no longer holds
     path = write_result(store.run_dir, result)
     store.set_meta(status=status, reason=reason)
     progress.finish()
@@ -316,11 +352,15 @@ def _finish(scenario, store, episodes, strategy, summary, rows):
     final = {"design": best}
     if not outer.confirm:
         return final
-    stored = {(r.role, r.slot): r for r in store.episodes(iteration=-1)}
+    stored, rerun = {}, {}
+    for role in ("confirm", "compare"):
+        done, again = finished_episodes(store, role, -1)
+        stored.update({(role, s): r for s, r in done.items()})
+        rerun[role] = again
     seed = _episode_seed(outer.seed, -1, 0)
     if ("confirm", 0) not in stored:
         stored.update({("confirm", s): r for s, r in episodes.run(
-            "confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))]).items()})
+            "confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))], rerun["confirm"]).items()})
     confirm = stored[("confirm", 0)]
     final["confirm"] = confirm
     if not confirm.ok or not outer.compare:
@@ -328,7 +368,7 @@ def _finish(scenario, store, episodes, strategy, summary, rows):
     cases = comparison_cases(scenario, best, confirm.controller)
     jobs = [(slot, point, None, episode_config(scenario, point, None, controller, adaptive=False))
             for slot, (_, point, controller) in enumerate(cases) if ("compare", slot) not in stored]
-    stored.update({("compare", s): r for s, r in episodes.run("compare", -1, jobs).items()})
+    stored.update({("compare", s): r for s, r in episodes.run("compare", -1, jobs, rerun["compare"]).items()})
     final["compare"] = [(label, point, controller, stored[("compare", slot)])
                         for slot, (label, point, controller) in enumerate(cases)]
     return final

@@ -239,8 +239,10 @@ class BatFlight(Case):
         def index_of(y, u, t_end):
             return objective(*[y[i] for i in io])
 
+        # a scenario's expression may divide by zero or overflow: a failed episode with its reason
         return LoopParts(controller, control, objective, index_of, BAT_INPUTS, index,
-                         means={"power_factor_mean": index["power_factor"]})
+                         means={"power_factor_mean": index["power_factor"]},
+                         expression_errors=isinstance(objective, ExpressionObjective))
 
     def si_units(self, setup, desc, plant_spec):
         return {}  # the flight controller's parameters are typed in fixed units (CONTROLLER_PARAMETERS)

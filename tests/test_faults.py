@@ -1,0 +1,276 @@
+"""Faults and concurrency (issue 15): a run directory belongs to one
+process, a worker's death is retried, the store is the truth, and a fault a
+user can cause ends in one line that leaves nothing behind.
+
+The plant is the test oscillator released from x0 = 1 m, a plant-only
+design of its damper (tests/test_plant_only.py): cheap, deterministic
+episodes whose results a retry must reproduce exactly."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from codesign.executors import LocalExecutor, SerialExecutor, TaskFailure
+from codesign.scenario import load_scenario
+from codesign.store import LOCK_NAME, STORE_NAME, Store, StoreError
+from codesign.study import CRASH_ATTEMPTS, resume_study, run_study, start_study
+
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "tests" / "fmus"))
+from build import build  # noqa: E402
+
+STUDY = """name = "damper"
+[plant]
+fmu = "{fmu}"
+[plant.parameters]
+x0 = 1.0
+[control]
+dt = 0.05
+[objective]
+expression = "integral(x**2)"
+sense = "min"
+[episode]
+duration = {duration}
+[design]
+c = [0.5, 4.0]
+[outer]
+strategy = "gp_bo"
+batch_size = 3
+iterations = 3
+points_per_axis = 15
+seed = 2
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario_path(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("faults")
+    path = tmp / "damper.toml"
+    path.write_text(STUDY.format(fmu=build("oscillator"), duration=12.0))
+    return path
+
+
+def run(path, run_dir, executor=None):
+    scenario = load_scenario(path)
+    store = start_study(scenario, run_dir)
+    try:
+        return run_study(store, scenario, executor or SerialExecutor())
+    finally:
+        store.close()
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(scenario_path, tmp_path_factory):
+    return run(scenario_path, tmp_path_factory.mktemp("clean") / "run").result
+
+
+def cli(*args, cwd=None, timeout=600):
+    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+class FlakyExecutor(SerialExecutor):
+    """Serial, but the worker "dies" on the items that ``crashes(count)``
+    picks (count: the items run so far, 0-based), as LocalExecutor reports it."""
+
+    def __init__(self, crashes):
+        self.crashes, self.count = crashes, 0
+
+    def map(self, fn, items, shared_file=None):
+        for index, result in super().map(fn, items, shared_file):
+            crashed = self.crashes(self.count, items[index])
+            self.count += 1
+            yield index, TaskFailure("crashed", "worker process died (signal 9, SIGKILL)") if crashed else result
+
+
+def same_design(a, b):
+    return a["best"]["plant"] == b["best"]["plant"] and a["best"]["objective"] == b["best"]["objective"]
+
+
+# -- 1. one process per run directory ------------------------------------------------
+
+def test_a_second_writer_of_a_run_directory_is_refused_naming_the_process_that_holds_it(scenario_path, tmp_path):
+    store = start_study(load_scenario(scenario_path), tmp_path / "run")
+    try:
+        with pytest.raises(StoreError, match=rf"in use by process {os.getpid()} "):
+            Store(tmp_path / "run", exclusive=True)
+        with pytest.raises(StoreError, match="in use by process"):
+            resume_study(tmp_path / "run")
+        Store(tmp_path / "run").close()  # a reader (report, export) beside the run is welcome
+    finally:
+        store.close()
+    again, _ = resume_study(tmp_path / "run")  # released with the store
+    again.close()
+
+
+def test_two_runs_of_one_directory_at_once_make_one_store_and_one_clear_refusal(scenario_path, tmp_path):
+    for attempt in range(4):
+        out = tmp_path / f"run{attempt}"
+        procs = [subprocess.Popen([sys.executable, "-m", "codesign.cli", "run", str(scenario_path), "--out",
+                                   str(out), "--seed", str(seed), "-q", "--workers", "1"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for seed in (11, 12)]
+        outcomes = [(p.wait(timeout=600), *p.communicate()) for p in procs]
+        codes = sorted(code for code, _, _ in outcomes)
+        assert codes == [0, 1], outcomes
+        winner = next(i for i, (code, _, _) in enumerate(outcomes) if code == 0)
+        loser = outcomes[1 - winner][2].strip().splitlines()
+        assert len(loser) == 1 and ("in use by process" in loser[0] or "already holds a study" in loser[0]), loser
+        store = Store(out)
+        try:
+            assert store.meta("seed") == (11, 12)[winner]  # the store is the winner's, whole
+        finally:
+            store.close()
+
+
+def test_a_start_killed_while_making_the_store_blocks_nothing(scenario_path, tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / f"{STORE_NAME}.new").write_bytes(b"half a store")  # what a kill during creation leaves
+    (run_dir / LOCK_NAME).write_text("process 1 (codesign run, since long ago)")  # a lock file nobody holds
+    result = run(scenario_path, run_dir).result
+    assert result["status"] == "done" and not (run_dir / f"{STORE_NAME}.new").exists()
+
+
+def test_a_lock_file_planted_as_a_symlink_is_not_followed(scenario_path, tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    target = tmp_path / "victim"
+    target.write_text("precious")
+    (run_dir / LOCK_NAME).symlink_to(target)
+    with pytest.raises(StoreError, match="cannot open the run directory's lock"):
+        start_study(load_scenario(scenario_path), run_dir)
+    assert target.read_text() == "precious" and not (run_dir / STORE_NAME).exists()
+
+
+# -- 2. crashes are retried ----------------------------------------------------------
+
+def test_a_one_off_worker_death_is_rerun_and_the_design_is_the_uninterrupted_one(scenario_path, tmp_path,
+                                                                                    uninterrupted):
+    study = run(scenario_path, tmp_path / "run", FlakyExecutor(lambda count, item: count in (1, 5)))
+    assert study.status == "done" and same_design(study.result, uninterrupted)
+    assert study.result["episodes"] == uninterrupted["episodes"]  # nothing counted crashed, nothing lost
+    records = Store(tmp_path / "run").episodes()
+    assert len(records) == uninterrupted["episodes"]["episodes"] and all(r.ok for r in records)
+
+
+def test_a_crash_that_repeats_stays_crashed_and_out_of_the_model(scenario_path, tmp_path):
+    first = []
+
+    def at_the_first_design(count, item):  # every episode at the first design proposed kills its worker
+        first.extend([] if first else [item.plant["c"]])
+        return item.plant["c"] == first[0]
+
+    study = run(scenario_path, tmp_path / "run", FlakyExecutor(at_the_first_design))
+    (crashed,) = [r for r in Store(tmp_path / "run").episodes() if r.status == "crashed"]
+    assert (crashed.iteration, crashed.slot) == (0, 0) and crashed.summary["attempts"] == CRASH_ATTEMPTS
+    assert crashed.reason.endswith(f"({CRASH_ATTEMPTS} attempts)")
+    assert study.status == "done" and study.result["episodes"]["crashed"] == 1
+
+
+def test_resume_reruns_a_crashed_episode_that_has_attempts_left(scenario_path, tmp_path, uninterrupted):
+    """A kill of the whole run right after a worker died: the crashed attempt is stored, resume runs it again."""
+    run_dir = tmp_path / "run"
+
+    class KilledAfterCrash(FlakyExecutor):
+        def map(self, fn, items, shared_file=None):
+            for index, result in super().map(fn, items, shared_file):
+                yield index, result
+                if isinstance(result, TaskFailure):
+                    raise KeyboardInterrupt  # the run stops here, its crashed attempt stored
+
+    with pytest.raises(KeyboardInterrupt):
+        run(scenario_path, run_dir, KilledAfterCrash(lambda count, item: count == 4))
+    (crashed,) = [r for r in Store(run_dir).episodes() if r.status == "crashed"]
+    assert crashed.summary["attempts"] == 1
+    store, scenario = resume_study(run_dir)
+    try:
+        study = run_study(store, scenario, SerialExecutor())
+    finally:
+        store.close()
+    assert same_design(study.result, uninterrupted) and study.result["episodes"]["crashed"] == 0
+
+
+@pytest.mark.slow
+def test_a_worker_killed_by_a_signal_mid_episode_changes_nothing(tmp_path):
+    """A real SIGKILL of a LocalExecutor worker while it runs an episode."""
+    path = tmp_path / "damper.toml"  # episodes long enough to be caught running
+    path.write_text(STUDY.format(fmu=build("oscillator"), duration=1200.0))
+    expected = run(path, tmp_path / "serial").result
+    killed = []
+
+    def kill_a_worker():
+        import psutil
+
+        deadline = time.time() + 120
+        while time.time() < deadline and not killed:
+            for child in psutil.Process().children():
+                if "spawn_main" in " ".join(child.cmdline()) and child.cpu_percent(interval=0.05) > 0:
+                    os.kill(child.pid, signal.SIGKILL)
+                    killed.append(child.pid)
+                    return
+            time.sleep(0.01)
+
+    watcher = threading.Thread(target=kill_a_worker)
+    watcher.start()
+    with LocalExecutor(2) as executor:
+        study = run(path, tmp_path / "run", executor)
+    watcher.join()
+    assert killed, "no worker was caught running"
+    assert same_design(study.result, expected) and study.result["episodes"]["crashed"] == 0
+
+
+# -- 3. the store is the truth -------------------------------------------------------
+
+@pytest.mark.parametrize("fault", ["deleted", "replaced"])
+def test_a_store_deleted_or_replaced_mid_run_stops_it_without_a_result(scenario_path, tmp_path, fault):
+    run_dir = tmp_path / "run"
+
+    class Saboteur(SerialExecutor):
+        def map(self, fn, items, shared_file=None):
+            for index, result in super().map(fn, items, shared_file):
+                yield index, result
+                if index == 1 and (run_dir / STORE_NAME).exists():
+                    (run_dir / STORE_NAME).unlink()
+                    if fault == "replaced":
+                        Store(tmp_path / "other", create=True).close()
+                        os.rename(tmp_path / "other" / STORE_NAME, run_dir / STORE_NAME)
+
+    with pytest.raises(StoreError, match=f"{STORE_NAME} was {fault}"):
+        run(scenario_path, run_dir, Saboteur())
+    assert not (run_dir / "result.json").exists()
+
+
+def test_a_result_that_cannot_be_written_is_one_line_and_resume_finishes_it(scenario_path, tmp_path, uninterrupted):
+    run_dir = tmp_path / "run"
+    (run_dir).mkdir()
+    (run_dir / "result.json").mkdir()  # in the way of the result file, whatever the user's privileges
+    proc = cli("run", scenario_path, "--out", run_dir, "-q", "--workers", "1")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "cannot write the study's result" in lines[0], proc.stderr
+    (run_dir / "result.json").rmdir()
+    proc = cli("resume", run_dir, "-q", "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert same_design(json.loads((run_dir / "result.json").read_text()), uninterrupted)
+
+
+# -- 5. expression errors in BAT episodes --------------------------------------------
+
+@pytest.mark.parametrize("expression, reason", [
+    ("integral(1/(Phi - Phi))", "float division by zero"),
+    ("integral(exp(1000*(Phi + 1)))", "math range error"),
+])
+def test_a_bat_expression_that_divides_by_zero_or_overflows_is_a_failed_episode_with_its_reason(
+        tmp_path, expression, reason):
+    path = tmp_path / "bat.toml"
+    path.write_text(f"[episode]\nduration = 4.0\n[objective]\nwindow_start = 1.0\nexpression = '{expression}'\n"
+                    "sense = 'min'\n")
+    proc = cli("episode", path, "--out", tmp_path / "out")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "failed" and reason in summary["reason"], summary
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
