@@ -38,6 +38,7 @@ import os
 import pathlib
 import pickle
 import signal
+import stat
 import sys
 import tempfile
 import time
@@ -492,18 +493,43 @@ _SHARED_FILES: dict[str, str] = {}
 _SHARED_WRITES: dict[str, int] = {}
 
 
+def _private_shared_root() -> pathlib.Path:
+    """``<tempdir>/codesign-shared-<uid>``, made with mode 0700; used only if
+    it is a real directory (no symlink) owned by this user and closed to
+    others, else a fresh private one of this process: on a shared host
+    another user must not be able to plant the binary a worker loads."""
+    root = pathlib.Path(tempfile.gettempdir()) / f"codesign-shared-{os.getuid()}"
+    with contextlib.suppress(FileExistsError):
+        os.mkdir(root, 0o700)
+    st = os.lstat(root)
+    if stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o077:
+        return root
+    log.warning("%s is not a private directory of this user (a symlink, another owner, or open to others): "
+                "using a new private one", root)
+    return pathlib.Path(tempfile.mkdtemp(prefix="codesign-shared-"))
+
+
+def _matches(path, sha: str) -> bool:
+    try:
+        with open(path, "rb", opener=lambda p, flags: os.open(p, flags | os.O_NOFOLLOW)) as fh:
+            return hashlib.sha256(fh.read()).hexdigest() == sha
+    except OSError:
+        return False
+
+
 def _shared_file_on_worker(data: bytes, sha: str, name: str) -> str:
-    """The local copy of a shared file on this worker, made once per worker
-    process in ``<tempdir>/codesign-shared/<sha256>/<name>`` (atomically: a
-    temporary file renamed into place; a complete copy left there by another
-    process is reused), then reused by later items."""
+    """The local copy of a shared file on this worker, in a private folder
+    (``<tempdir>/codesign-shared-<uid>/<sha256>/<name>``), written once
+    per worker process (atomically: a temporary file renamed into place; a
+    complete copy left there by another process of this user is reused) and
+    its sha256 checked every time an item needs it."""
     path = _SHARED_FILES.get(sha)
-    if path is not None and os.path.exists(path):
+    if path is not None and _matches(path, sha):
         return path
-    folder = pathlib.Path(tempfile.gettempdir()) / "codesign-shared" / sha
+    folder = _private_shared_root() / sha
     target = folder / name
-    if not (target.is_file() and hashlib.sha256(target.read_bytes()).hexdigest() == sha):
-        folder.mkdir(parents=True, exist_ok=True)
+    if not _matches(target, sha):
+        folder.mkdir(mode=0o700, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".part")
         try:
             with os.fdopen(fd, "wb") as fh:

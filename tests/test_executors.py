@@ -242,7 +242,7 @@ def test_dask_shared_file_is_written_once_per_worker(dask_executor, tmp_path):
     sha = hashlib.sha256(data).hexdigest()
     results = dict(dask_executor.map(read_shared, range(8), shared_file=str(shared)))
     assert sorted(results) == list(range(8))
-    expected = pathlib.Path(tempfile.gettempdir()) / "codesign-shared" / sha / "plant.fmu"
+    expected = pathlib.Path(tempfile.gettempdir()) / f"codesign-shared-{os.getuid()}" / sha / "plant.fmu"
     by_pid = {}
     for pid, path, was_new, content, writes in results.values():
         assert content == data and pathlib.Path(path) == expected

@@ -7,6 +7,7 @@ design of its damper (tests/test_plant_only.py): cheap, deterministic
 episodes whose results a retry must reproduce exactly."""
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -274,3 +275,44 @@ def test_a_bat_expression_that_divides_by_zero_or_overflows_is_a_failed_episode_
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "failed" and reason in summary["reason"], summary
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+
+
+# -- 6. the Dask workers' shared folder is private -----------------------------------
+
+def test_the_shared_fmu_folder_is_private_and_a_planted_copy_is_not_loaded(tmp_path, monkeypatch):
+    import hashlib
+    import stat
+
+    from codesign import executors
+
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    monkeypatch.setattr(executors, "_SHARED_FILES", {})
+    data = b"the study's FMU"
+    sha = hashlib.sha256(data).hexdigest()
+    path = executors._shared_file_on_worker(data, sha, "plant.fmu")
+    root = tmp_path / f"codesign-shared-{os.getuid()}"
+    assert pathlib.Path(path).parents[1] == root and stat.S_IMODE(os.lstat(root).st_mode) == 0o700
+    with open(path, "wb") as fh:  # replaced behind the worker's back after it was cached
+        fh.write(b"a planted binary")
+    assert executors._shared_file_on_worker(data, sha, "plant.fmu") == path
+    assert open(path, "rb").read() == data  # checked again and written back, not loaded as found
+
+
+def test_a_shared_folder_planted_as_a_symlink_or_open_to_others_is_not_used(tmp_path, monkeypatch):
+    import hashlib
+
+    from codesign import executors
+
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    monkeypatch.setattr(executors, "_SHARED_FILES", {})
+    elsewhere = tmp_path / "attacker"
+    elsewhere.mkdir()
+    (tmp_path / f"codesign-shared-{os.getuid()}").symlink_to(elsewhere)
+    data = b"the study's FMU"
+    path = executors._shared_file_on_worker(data, hashlib.sha256(data).hexdigest(), "plant.fmu")
+    assert not list(elsewhere.iterdir()) and open(path, "rb").read() == data
+    (tmp_path / f"codesign-shared-{os.getuid()}").unlink()
+    (tmp_path / f"codesign-shared-{os.getuid()}").mkdir(mode=0o777)
+    os.chmod(tmp_path / f"codesign-shared-{os.getuid()}", 0o777)
+    assert executors._private_shared_root() != tmp_path / f"codesign-shared-{os.getuid()}"
+
