@@ -46,6 +46,7 @@ from .cases import case_of
 from .episode import make_objective
 from .errors import CodesignError
 from .rundir import RESULT_NAME, file_sha256, load_run
+from .store import Store
 from .units import BASE, parse_unit
 
 __all__ = ["FORMATS", "ExportError", "Entry", "Export", "collect", "write", "export_run", "check_format",
@@ -140,6 +141,7 @@ def _load_run(run_dir: pathlib.Path):
     if not run_dir.is_dir():
         raise ExportError(f"{run_dir}: no such run directory")
     if not (run_dir / RESULT_NAME).is_file():
+        Store(run_dir).close()  # no study, or not a store: say that rather than "not finished"
         raise ExportError(f"{run_dir}: no {RESULT_NAME}: the study has not finished (continue it with "
                           f"`codesign resume {run_dir}`)")
     with load_run(run_dir) as run:

@@ -97,7 +97,8 @@ class _Checker(ast.NodeTransformer):
         self.depth = 0
 
     def fail(self, node, reason):
-        raise ExpressionError(f"{self.text!r}: {reason}{_where(node)}")
+        shown = self.text if len(self.text) <= 80 else self.text[:60] + " ... " + self.text[-12:]
+        raise ExpressionError(f"{shown!r}: {reason}{_where(node)}")
 
     def visit(self, node):
         self.depth += 1
@@ -129,7 +130,15 @@ class _Checker(ast.NodeTransformer):
     def visit_Constant(self, node):
         if type(node.value) not in (int, float):
             self.fail(node, f"{node.value!r} is not a number")
-        return ast.copy_location(ast.Constant(float(node.value)), node)  # float arithmetic only
+        try:
+            value = float(node.value)  # float arithmetic only
+        except OverflowError:
+            value = math.inf
+        if not math.isfinite(value):
+            shown = f"{str(node.value)[:12]}... ({len(str(node.value))} digits)" if len(str(node.value)) > 20 \
+                else str(node.value)
+            self.fail(node, f"the number {shown} is beyond the largest float (about 1.8e308)")
+        return ast.copy_location(ast.Constant(value), node)
 
     def visit_Name(self, node):
         if node.id.startswith("_"):

@@ -102,10 +102,20 @@ def read_result(run_dir) -> dict | None:
     path = pathlib.Path(run_dir) / RESULT_NAME
     if not path.is_file():
         return None
+    again = f"`codesign resume {path.parent}` writes it again from the store"
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise RunDirError(f"{path}: not valid JSON ({exc})") from None
+        result = json.loads(path.read_bytes())
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, not JSON
+        raise RunDirError(f"{path}: cannot be read as a study's result ({exc}); {again}") from None
+    if not isinstance(result, dict) or not isinstance(result.get("status"), str):
+        raise RunDirError(f"{path}: not a study's result (expected a JSON object with a status, got "
+                          f"{type(result).__name__}); {again}")
+    best = result.get("best")
+    if best is not None and not (isinstance(best, dict) and all(isinstance(best.get(k), dict) for k in (
+            "plant", "plant_si", "controller", "controller_si"))):
+        raise RunDirError(f"{path}: best must hold the plant and controller values, typed and SI (plant, plant_si, "
+                          f"controller, controller_si); {again}")
+    return result
 
 
 @dataclass
@@ -187,7 +197,13 @@ def load_run(run_dir, exclusive=False) -> StudyRun:
         When result.json is not valid JSON.
     """
     run_dir = pathlib.Path(run_dir)
-    result = read_result(run_dir)
+    try:
+        result = read_result(run_dir)
+    except RunDirError as exc:
+        if not exclusive:
+            raise
+        log.warning("%s", exc)  # resume: the store is the truth, the result is written again from it
+        result = None
     store = Store(run_dir, exclusive=exclusive)
     try:
         meta = {k: v for k in _META_KEYS for v in [store.meta(k)] if v is not None}

@@ -150,6 +150,10 @@ class Store:
 
     def _create(self, meta):
         if self.path.exists():
+            try:
+                Store(self.run_dir).close()
+            except StoreError as exc:
+                raise StoreError(f"{exc}: remove it or choose another --out") from None
             raise StoreError(f"{self.run_dir}: already holds a study ({STORE_NAME}); continue it with "
                              f"`codesign resume {self.run_dir}` or choose another --out")
         staging = self.run_dir / f"{STORE_NAME}.new"  # a killed start leaves only this, removed here next time

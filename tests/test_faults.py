@@ -316,3 +316,82 @@ def test_a_shared_folder_planted_as_a_symlink_or_open_to_others_is_not_used(tmp_
     os.chmod(tmp_path / f"codesign-shared-{os.getuid()}", 0o777)
     assert executors._private_shared_root() != tmp_path / f"codesign-shared-{os.getuid()}"
 
+
+
+# -- 4. a fault a user can cause is one line -----------------------------------------
+
+@pytest.fixture(scope="module")
+def finished_run(scenario_path, tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("finished") / "run"
+    run(scenario_path, run_dir)
+    return run_dir
+
+
+def broken_copy(finished_run, tmp_path, result_text):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(finished_run, copy)
+    (copy / "result.json").write_text(result_text(json.loads((finished_run / "result.json").read_text())))
+    return copy
+
+
+def without_plant_si(result):
+    del result["best"]["plant_si"]
+    return json.dumps(result)
+
+
+@pytest.mark.parametrize("result_text, reason", [
+    (lambda r: '{"status": ', "cannot be read as a study's result"),
+    (lambda r: "[]", "not a study's result (expected a JSON object with a status, got list)"),
+    (without_plant_si, "best must hold the plant and controller values, typed and SI"),
+])
+def test_a_broken_result_file_is_one_line_for_report_and_export_and_resume_writes_it_again(
+        finished_run, tmp_path, result_text, reason):
+    copy = broken_copy(finished_run, tmp_path, result_text)
+    for command in (["report", copy], ["export", copy, "--format", "json", "--out", tmp_path / "x"]):
+        proc = cli(*command)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 1 and len(lines) == 1 and reason in lines[0], proc.stderr
+        assert f"`codesign resume {copy}` writes it again" in lines[0]
+    assert not (tmp_path / "x").exists()  # nothing exported from a result that cannot be trusted
+    proc = cli("resume", copy, "-q", "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((copy / "result.json").read_text()) ["best"] == json.loads(
+        (finished_run / "result.json").read_text())["best"]
+
+
+@pytest.mark.parametrize("content, command, reason", [
+    (None, ["export", "{dir}", "--format", "json"], "no study here (study.sqlite not found)"),
+    (b"junk", ["export", "{dir}", "--format", "json"], "not a codesign store"),
+    (b"junk", ["run", "{scenario}", "--out", "{dir}"], "not a codesign store (file is not a database): remove it"),
+])
+def test_an_empty_or_garbage_directory_is_said_to_be_so_not_an_unfinished_study(scenario_path, tmp_path, content,
+                                                                                 command, reason):
+    run_dir = tmp_path / "dir"
+    run_dir.mkdir()
+    if content is not None:
+        (run_dir / STORE_NAME).write_bytes(content)
+    proc = cli(*[a.format(dir=run_dir, scenario=scenario_path) for a in command])
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and reason in lines[0] and "resume" not in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("edit, field, reason", [
+    (("seed = 2", "seed = 2\npoints_per_axis = 300000"), "outer.points_per_axis",
+     "300000 = 3e+05 candidate designs, more than the 200000 the response surface is predicted at"),
+    (('expression = "integral(x**2)"', f'expression = "integral(x**2*{"9" * 400})"'), "objective.expression",
+     "(400 digits) is beyond the largest float"),
+    (('expression = "integral(x**2)"', 'expression = "integral(x**2*1e999)"'), "objective.expression",
+     "the number inf is beyond the largest float"),
+])
+def test_numbers_too_large_for_memory_or_a_float_are_refused_when_the_scenario_is_read(scenario_path, tmp_path,
+                                                                                      edit, field, reason):
+    path = tmp_path / "big.toml"
+    text = scenario_path.read_text()
+    text = text.replace("points_per_axis = 15\n", "") if field == "outer.points_per_axis" else text
+    path.write_text(text.replace(*edit))
+    proc = cli("run", path, "--out", tmp_path / "run")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and f"{field}: " in lines[0] and reason in lines[0], proc.stderr
+    assert not (tmp_path / "run").exists()

@@ -21,13 +21,15 @@ import numpy as np
 
 from ..bounds import checked_box
 
-__all__ = ["CandidateSet", "default_points_per_axis", "discrete_axis", "MAX_DEFAULT_CANDIDATES",
+__all__ = ["CandidateSet", "default_points_per_axis", "discrete_axis", "MAX_DEFAULT_CANDIDATES", "MAX_CANDIDATES",
            "MAX_DEFAULT_POINTS_PER_AXIS", "ALL_VALUES_FACTOR"]
 
 log = logging.getLogger(__name__)
 
 #: Default grids hold at most this many candidates (the models evaluate every one).
 MAX_DEFAULT_CANDIDATES = 20000
+#: the most candidates a set may hold: the response surface predicts at each (a candidates x observations matrix)
+MAX_CANDIDATES = 200_000
 #: ... and at most this many points per axis (41 puts a point every 2.5 % of a range).
 MAX_DEFAULT_POINTS_PER_AXIS = 41
 #: A discrete axis takes all its values while it has at most this many times points_per_axis.
@@ -123,6 +125,12 @@ class CandidateSet:
             n_axis[~self.discrete] = default_points_per_axis(d - len(discrete), max(budget, 1.0))
         for i, a in discrete.items():
             n_axis[i] = len(a)
+        total = math.prod(int(k) for k in n_axis)
+        if total > MAX_CANDIDATES:
+            most = int(MAX_CANDIDATES ** (1.0 / d))
+            raise ValueError(f"{' x '.join(str(int(k)) for k in n_axis)} = {total:.3g} candidate designs, more "
+                             f"than the {MAX_CANDIDATES} the response surface is predicted at: at most {most} per "
+                             f"axis for {d} axes")
         self.points_per_axis = n_axis
         axes = [np.linspace(0.0, 1.0, int(k)) if i not in discrete else (discrete[i] - lo[i]) / (hi[i] - lo[i])
                 for i, k in enumerate(n_axis)]
