@@ -112,9 +112,9 @@ def read_result(run_dir) -> dict | None:
                           f"{type(result).__name__}); {again}")
     best = result.get("best")
     if best is not None and not (isinstance(best, dict) and all(isinstance(best.get(k), dict) for k in (
-            "plant", "plant_si", "controller", "controller_si"))):
-        raise RunDirError(f"{path}: best must hold the plant and controller values, typed and SI (plant, plant_si, "
-                          f"controller, controller_si); {again}")
+            "plant_si", "controller_si"))):
+        raise RunDirError(f"{path}: best must hold the plant and controller values in SI (plant_si, "
+                          f"controller_si); {again}")
     return result
 
 

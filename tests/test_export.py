@@ -453,7 +453,7 @@ def test_docs_table_is_the_laws_table():
 
 def test_export_errors_name_the_run_dir(tmp_path, made_up_run):
     proc = run_cli("export", tmp_path, "--format", "json")
-    assert proc.returncode == 1 and "no result.json" in proc.stderr
+    assert proc.returncode == 1 and "no study here (study.sqlite not found)" in proc.stderr
     result = json.loads((made_up_run / "result.json").read_text())
     del result["best"]
     result["status"] = "stopped"

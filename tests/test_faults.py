@@ -344,7 +344,7 @@ def without_plant_si(result):
 @pytest.mark.parametrize("result_text, reason", [
     (lambda r: '{"status": ', "cannot be read as a study's result"),
     (lambda r: "[]", "not a study's result (expected a JSON object with a status, got list)"),
-    (without_plant_si, "best must hold the plant and controller values, typed and SI"),
+    (without_plant_si, "best must hold the plant and controller values in SI (plant_si, controller_si)"),
 ])
 def test_a_broken_result_file_is_one_line_for_report_and_export_and_resume_writes_it_again(
         finished_run, tmp_path, result_text, reason):
