@@ -1,11 +1,10 @@
 """codesign: nested plant/controller co-design over FMUs.
 
-Commands: run, resume, episode, adapt, sweep, build-fmu.
+Commands: run, resume, episode, adapt, sweep, build-fmu, scenarios, inspect, export, report.
 """
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import logging
 import os
@@ -25,34 +24,43 @@ def cmd_build_fmu(args):
     return 0
 
 
+def cmd_scenarios(args):
+    """The bundled scenarios with their descriptions, or one copied out."""
+    from .bundled import bundled_scenario, bundled_scenarios, copy_scenario
+
+    if args.copy:
+        name, folder = args.copy
+        path = copy_scenario(name, folder)
+        print(path)
+        fmu = bundled_scenario(name).fmu
+        if not fmu.startswith("bundled:"):
+            print(f"codesign scenarios: note: its plant.fmu = {fmu!r} is relative to the copy: point it at your FMU",
+                  file=sys.stderr)
+        return 0
+    listed = bundled_scenarios()
+    width = max(len(s.name) for s in listed)
+    for s in listed:
+        print(f"{s.name:<{width}}  {s.description}")
+    print("\nrun one with `codesign run NAME` (or episode, adapt, sweep); "
+          "`codesign scenarios --copy NAME DIR` writes DIR/NAME.toml to start your own")
+    return 0
+
+
 def _scenario(args):
-    from .scenario import load_scenario
+    from .api import load_scenario
 
     # --fmu: the scenario is checked against the replacement before anything runs
-    fmu = getattr(args, "fmu", None)
-    fmu = fmu if fmu is None or fmu.startswith("bundled:") else str(pathlib.Path(fmu).resolve())
-    return load_scenario(args.scenario, mode=args.mode, assignments=args.set or (), fmu=fmu)
+    return load_scenario(args.scenario, mode=args.mode, set=args.set or (), fmu=getattr(args, "fmu", None))
 
 
 def cmd_episode(args):
     """One closed-loop episode at fixed controller parameters."""
-    from .episode import run_episode_on
+    from .api import run_episode
 
-    if args.duration is not None:
+    if args.duration is not None:  # with the --set values: one read checks them together
         args.set = [*(args.set or ()), f"duration={args.duration}"]
-    scenario = _scenario(args)
-    config = scenario.episode_config()
-    result = run_episode_on(scenario.fmu_path(), config)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "trace.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(result.trace_names)
-        writer.writerows(result.trace)
-    summary = {**result.summary(), "scenario": scenario.source, "name": scenario.name, "mode": scenario.mode,
-               "objective": scenario.objective, "window": list(scenario.window), "fmu": str(scenario.fmu_path()),
-               "parameters": scenario.typed()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    result = run_episode(_scenario(args), out=args.out)
+    scenario, out = result.scenario, result.path
     if not result.ok:
         print(f"codesign episode: episode failed at t = {result.failure_time:.3f} s: {result.reason}", file=sys.stderr)
         return 1
@@ -61,10 +69,7 @@ def cmd_episode(args):
           f"{result.wall_seconds:.2f} s wall")
     if scenario.adapter is not None:
         print("  " + _adapted_line(scenario, result))
-        start = result.simulated_seconds - scenario.adapter.eval_seconds
-        window = (start, result.simulated_seconds)
-    else:
-        window = scenario.window
+    window = result.window
     means = "".join(f"; {key.replace('_', ' ')} {value:.4f}" for key, value in result.means.items())
     print(f"  {label} over [{window[0]:g}, {window[1]:g}] s: {result.J:.6g}{means}")
     print(f"  wrote {out / 'trace.csv'} and {out / 'summary.json'}")
@@ -72,8 +77,7 @@ def cmd_episode(args):
 
 
 def _adapted_line(scenario, result):
-    typed = ", ".join(f"{n} = {v:.4g} {scenario.controller_unit(n)}"
-                      for n, v in scenario.typed_controller(result.controller).items())
+    typed = ", ".join(f"{n} = {v:.4g} {scenario.controller_unit(n)}" for n, v in result.controller.items())
     conv = (f"converged at t = {result.convergence_time:.1f} s" if result.convergence_time is not None
             else "not converged (frozen at the latest start of the evaluation window)")
     reduced = "" if result.reduced_fraction is None else f", reduced space {100 * result.reduced_fraction:.1f} %"
@@ -165,7 +169,7 @@ def _adapt_task(item):
 def cmd_sweep(args):
     """Brute-force grid of episodes."""
     from .executors import LocalExecutor, SerialExecutor
-    from .sweep import best, format_table, parse_axis, reduce_best, run_sweep, write_csv
+    from .sweep import best, failure_lines, format_table, parse_axis, reduce_best, run_sweep, write_csv
 
     axes = [parse_axis(g) for g in args.grid]
     assignments = list(args.set or ())
@@ -198,6 +202,8 @@ def cmd_sweep(args):
     lines = [f"Sweep of {scenario.name} ({scenario.mode}, {scenario.objective}, window "
              f"[{scenario.window[0]:g}, {scenario.window[1]:g}] s), {len(rows)} episodes, {failed} failed", "",
              table, ""]
+    if failed:
+        lines += [*failure_lines(rows), ""]
     if top:
         lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in top[0].items()) + f", J = {top[1].J:.6g}")
     text = "\n".join(lines)
@@ -212,10 +218,11 @@ def cmd_sweep(args):
 
 def cmd_run(args):
     """A nested co-design study (outer loop over [design], inner loop per episode)."""
+    from .api import default_run_dir
     from .study import start_study
 
     scenario = _scenario(args)
-    out = pathlib.Path(args.out) if args.out else pathlib.Path("runs") / _slug(scenario.name)
+    out = pathlib.Path(args.out) if args.out else default_run_dir(scenario)
     store = start_study(scenario, out, seed=args.seed)
     return _run_study(args, store, scenario)
 
@@ -229,9 +236,9 @@ def cmd_resume(args):
 
 
 def _run_study(args, store, scenario):
-    from .executors import make_executor
+    from .api import complete_study
     from .progress import Progress
-    from .study import format_result, run_study
+    from .study import format_result
 
     progress = Progress(enabled=not args.quiet, verbose=args.verbose, sense=scenario.sense)
     outer = scenario.outer
@@ -239,12 +246,7 @@ def _run_study(args, store, scenario):
         print(f"{scenario.name}: {outer.strategy} outer loop over {', '.join(scenario.design.names)}, "
               f"{scenario.adapter.kind + ' inner loop over ' + ', '.join(scenario.adapter.names) if scenario.adapter else 'fixed controller'}"
               f"; {outer.iterations} iterations of {outer.batch_size}; store {store.path}", file=sys.stderr)
-    executor = make_executor(args.workers or None, args.dask)
-    try:
-        study = run_study(store, scenario, executor, progress)
-    finally:
-        executor.close()
-        store.close()
+    study = complete_study(store, scenario, args.workers, args.dask, progress)
     result = study.result
     print(format_result(result))
     best = result.get("best")
@@ -262,18 +264,12 @@ def _run_study(args, store, scenario):
         print(f"codesign {args.command}: warning: {warning}", file=sys.stderr)
     e = result["episodes"]
     print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['error'] + e['crashed']} crashed), "
-          f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.path}")
+          f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.result_path}")
     if study.status != "done":
         what = "study stopped" if study.status == "stopped" else "design not confirmed"
         print(f"codesign {args.command}: {what}: {study.reason}", file=sys.stderr)
         return 1
     return 0
-
-
-def _slug(name):
-    import re
-
-    return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "study"
 
 
 def cmd_inspect(args):
@@ -321,8 +317,14 @@ def build_parser():
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.set_defaults(func=cmd_build_fmu)
 
+    p = sub.add_parser("scenarios", help="list the bundled scenarios (any command takes a NAME for a path)")
+    p.add_argument("--copy", nargs=2, metavar=("NAME", "DIR"), help="write the bundled NAME to DIR/NAME.toml "
+                   "(an existing file is not overwritten)")
+    p.set_defaults(func=cmd_scenarios)
+
     def scenario_options(p):
-        p.add_argument("scenario", nargs="?", help="scenario TOML (default: the bundled BAT, nominal values)")
+        p.add_argument("scenario", nargs="?", help="scenario TOML, or a bundled scenario's name (codesign scenarios) "
+                       "(default: the bundled BAT, nominal values)")
         p.add_argument("--mode", help="the case's mode (the BAT's flight modes: stationary, squarewave, crosswind)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="controller, perturbation, objective or plant parameter (angles in degrees)")

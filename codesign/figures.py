@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bundled import recorded_pareto
 from .replay import (CaseTrace, InnerTrace, OuterIteration, ReplayError, confirmation_trace, inner_record,
                      replay_noise_model, replay_outer, trace_comparison, trace_inner)
 from .rundir import StudyRun
@@ -758,13 +759,13 @@ class FigureInfo:
 
 def default_pareto(run: StudyRun):
     """bench/pareto.py's output for a stationary study: RUN_DIR/pareto.md, else
-    the repository's docs/studies/d_pareto (None when neither exists)."""
+    the recorded fronts codesign ships (docs/studies/d_pareto of the
+    repository, :func:`codesign.bundled.recorded_pareto`); None when neither exists."""
     local = run.run_dir / "pareto.md"
     if local.is_file():
         return local
-    repo = pathlib.Path(__file__).resolve().parent.parent / "docs" / "studies" / "d_pareto" / "pareto.md"
-    if repo.is_file() and run.scenario is not None and run.scenario.mode == "stationary":
-        return repo
+    if run.scenario is not None and run.scenario.mode == "stationary":
+        return recorded_pareto()
     return None
 
 

@@ -1,10 +1,14 @@
 """Build the bundled FMUs (fmus/<name>) with CMake, cached by a hash of
 their sources.
 
-The cache lives in $CODESIGN_CACHE (default ~/.cache/codesign); each build
-is keyed by the SHA-256 of every source file, the FMI headers and the
-platform, so editing a source rebuilds and nothing else does.  Concurrent
-builds (parallel workers, test sessions) wait on a file lock.
+The sources are codesign's package data (:mod:`codesign.bundled`: fmus/ of
+the repository, installed as codesign.bundled.fmus), so a wheel builds
+from the same files as a checkout.  The cache lives in $CODESIGN_CACHE
+(default ~/.cache/codesign); each build is keyed by the SHA-256 of every
+source file (relative names and contents), the FMI headers and the
+platform, so editing a source rebuilds and nothing else does, and an
+installed copy finds the builds of a checkout of the same sources.
+Concurrent builds (parallel workers, test sessions) wait on a file lock.
 
 A name is a folder under fmus/ or one of the BUILDS variants: "bat3" is the
 FMI 3.0 build (BAT3.fmu) of the sources in fmus/bat.
@@ -23,13 +27,14 @@ import subprocess
 import tempfile
 from dataclasses import dataclass
 
+from .bundled import fmu_sources
 from .errors import ToolchainError
 
 __all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver"]
 
 log = logging.getLogger(__name__)
 
-REPO_FMUS = pathlib.Path(__file__).resolve().parent.parent / "fmus"
+# what a build reads; pyproject.toml ships the same files as codesign.bundled.fmus package data
 SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "modelDescription3.xml", "src/*",
                    "documentation/**/*")
 SUNDIALS_LIBS = ("cvode", "nvecserial", "sunnonlinsolfixedpoint")
@@ -61,11 +66,7 @@ def _build_spec(name: str) -> Build:
 
 def bundled_fmu_dir(name: str = "bat") -> pathlib.Path:
     """Source folder of a bundled FMU (of a BUILDS variant: its folder)."""
-    path = REPO_FMUS / _build_spec(name).folder
-    if not (path / "CMakeLists.txt").is_file():
-        raise ToolchainError(f"bundled FMU sources not found at {path}: install codesign from its "
-                             "repository (pip install -e .)")
-    return path
+    return fmu_sources(_build_spec(name).folder)
 
 
 def fmi_include_dir() -> pathlib.Path:

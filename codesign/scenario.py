@@ -21,6 +21,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .binding import Binder
+from .bundled import scenario_path
 from .cases import case_of
 from .errors import ScenarioError
 from .schema import BUNDLED_BAT, Reader
@@ -117,20 +118,27 @@ def load_scenario(path=None, mode=None, assignments=(), text=None, fmu=None) -> 
     """Reads and validates a scenario file (None: the bundled BAT with
     nominal values), then applies --mode and --set NAME=VALUE overrides.
 
+    ``path`` is a file, or the name of a bundled scenario (``"quick"``;
+    ``codesign scenarios`` lists them; an existing file of that name wins).
     ``text`` replaces the file's content (a study resumed from its store
     reads the scenario as it was run); ``path`` still names it and anchors
     relative FMU paths.  ``fmu`` replaces the scenario's FMU (``--fmu``: a
     path relative to the working directory, or "bundled:bat"); everything
     is checked against the replacement.  Every mistake found is reported in
     one :class:`ScenarioError` (its ``errors`` lists them)."""
+    if path is not None and text is None:
+        path = scenario_path(path)  # a bundled name becomes its file, which anchors its relative FMU path
+        try:
+            text = path.read_bytes().decode("utf-8")  # TOML is UTF-8, whatever the locale
+        except OSError as exc:
+            raise ScenarioError(str(path), "", f"cannot be read ({exc.strerror})") from None
+        except UnicodeDecodeError as exc:
+            line = path.read_bytes()[:exc.start].count(b"\n") + 1
+            raise ScenarioError(str(path), "", f"not UTF-8 text (byte 0x{exc.object[exc.start]:02x} on line "
+                                f"{line}): save it as UTF-8") from None
     source = str(path) if path else "(defaults)"
     data = None
     if path is not None or text is not None:
-        if text is None:
-            p = pathlib.Path(path)
-            if not p.is_file():
-                raise ScenarioError(source, "", "file not found")
-            text = p.read_text()
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

@@ -395,3 +395,12 @@ def test_numbers_too_large_for_memory_or_a_float_are_refused_when_the_scenario_i
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and len(lines) == 1 and f"{field}: " in lines[0] and reason in lines[0], proc.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_scenario_that_is_not_utf8_is_one_line_naming_the_byte_and_line(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('name = "damper"\n# Dämpfer\n'.encode("latin-1"))
+    proc = cli("episode", path, "--out", tmp_path / "out")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and lines == [f"codesign episode: {path}: not UTF-8 text (byte 0xe4 on line 2): "
+                                              "save it as UTF-8"], proc.stderr
