@@ -481,8 +481,8 @@ def run_study(scenario, out=None, *, workers=None, dask=None, seed=None, progres
     if seed is not None:
         scenario = copy.deepcopy(scenario)  # start_study sets the seed on it
     _check_workers(workers)
-    store = study_module.start_study(scenario, out, seed=seed)
-    return complete_study(store, scenario, workers, dask, _progress(progress, scenario))
+    return complete_study(lambda: (study_module.start_study(scenario, out, seed=seed), scenario), workers, dask,
+                          lambda store, sc: _progress(progress, sc))
 
 
 def resume_study(run_dir, *, workers=None, dask=None, progress=False) -> Run:
@@ -517,22 +517,27 @@ def resume_study(run_dir, *, workers=None, dask=None, progress=False) -> Run:
         The stored scenario no longer loads.
     """
     _check_workers(workers)
-    store, scenario = study_module.resume_study(run_dir)
-    return complete_study(store, scenario, workers, dask, _progress(progress, scenario))
+    return complete_study(lambda: study_module.resume_study(run_dir), workers, dask,
+                          lambda store, sc: _progress(progress, sc))
 
 
-def complete_study(store, scenario, workers=None, dask=None, progress=None) -> Run:
-    """Runs the study in the open ``store`` to its end on the executor of
-    ``workers`` and ``dask`` (``progress``: a codesign.progress.Progress or
-    None), closes the store and returns the run directory read back."""
+def complete_study(open_store, workers=None, dask=None, progress=None) -> Run:
+    """Runs a study to its end and returns its run directory read back.
+
+    The executor of ``workers`` and ``dask`` is made first, then the store
+    (``open_store() -> (store, scenario)``: start_study or resume_study),
+    so that an executor that cannot start (an unreachable Dask scheduler)
+    leaves no store behind.  ``progress(store, scenario)`` gives the
+    codesign.progress.Progress (or None).  Store and executor are closed."""
+    executor = make_executor(workers or None, dask)
     try:
-        executor = make_executor(workers or None, dask)
+        store, scenario = open_store()
         try:
-            study_module.run_study(store, scenario, executor, progress)
+            study_module.run_study(store, scenario, executor, progress(store, scenario) if progress else None)
         finally:
-            executor.close()
+            store.close()
     finally:
-        store.close()
+        executor.close()
     return open_run(store.run_dir)
 
 

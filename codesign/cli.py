@@ -13,6 +13,7 @@ import sys
 
 from . import __version__
 from .errors import CodesignError, ToolchainError
+from .specs import values_text
 
 log = logging.getLogger("codesign")
 
@@ -223,47 +224,48 @@ def cmd_run(args):
 
     scenario = _scenario(args)
     out = pathlib.Path(args.out) if args.out else default_run_dir(scenario)
-    store = start_study(scenario, out, seed=args.seed)
-    return _run_study(args, store, scenario)
+    return _run_study(args, lambda: (start_study(scenario, out, seed=args.seed), scenario))
 
 
 def cmd_resume(args):
     """Continues a stopped study from its store."""
     from .study import resume_study
 
-    store, scenario = resume_study(args.run_dir)
-    return _run_study(args, store, scenario)
+    return _run_study(args, lambda: resume_study(args.run_dir))
 
 
-def _run_study(args, store, scenario):
+def _run_study(args, open_store):
     from .api import complete_study
     from .progress import Progress
     from .study import format_result
 
-    progress = Progress(enabled=not args.quiet, verbose=args.verbose, sense=scenario.sense)
-    outer = scenario.outer
-    if not args.quiet:
-        print(f"{scenario.name}: {outer.strategy} outer loop over {', '.join(scenario.design.names)}, "
-              f"{scenario.adapter.kind + ' inner loop over ' + ', '.join(scenario.adapter.names) if scenario.adapter else 'fixed controller'}"
-              f"; {outer.iterations} iterations of {outer.batch_size}; store {store.path}", file=sys.stderr)
-    study = complete_study(store, scenario, args.workers, args.dask, progress)
+    def progress(store, scenario):
+        outer = scenario.outer
+        if not args.quiet:
+            inner = (scenario.adapter.kind + " inner loop over " + ", ".join(scenario.adapter.names)
+                     if scenario.adapter else "fixed controller")
+            print(f"{scenario.name}: {outer.strategy} outer loop over {', '.join(scenario.design.names)}, {inner}"
+                  f"; {outer.iterations} iterations of {outer.batch_size}; store {store.path}", file=sys.stderr)
+        return Progress(enabled=not args.quiet, verbose=args.verbose, sense=scenario.sense)
+
+    study = complete_study(open_store, args.workers, args.dask, progress)
     result = study.result
     print(format_result(result))
     best = result.get("best")
     if best:
         values = {**best["plant"], **best["controller"]}
         objective = best.get("objective")
-        print("\nbest design: " + ", ".join(f"{n} = {v:.5g}" for n, v in values.items())
+        print("\nbest design: " + values_text(values, 5)
               + (f"; J = {objective:.6g}" if objective is not None else ""))
     observed = result.get("best_observed")
     if observed:
-        print("best observed: " + ", ".join(f"{n} = {v:.5g}" for n, v in {**observed["design"],
-                                                                          **observed["controller"]}.items())
+        print("best observed: " + values_text({**observed["design"], **observed["controller"]}, 5)
               + f"; J = {observed['J']:.6g} (iteration {observed['iteration']})")
     for warning in result.get("warnings", ()):
         print(f"codesign {args.command}: warning: {warning}", file=sys.stderr)
     e = result["episodes"]
-    print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['error'] + e['crashed']} crashed), "
+    errors = f", {e['error']} raised an error" if e["error"] else ""
+    print(f"{e['episodes']} episodes ({e['ok']} ok, {e['failed']} failed, {e['crashed']} crashed{errors}), "
           f"{result['simulated_seconds']:.0f} s simulated; {study.reason}; wrote {study.result_path}")
     if study.status != "done":
         what = "study stopped" if study.status == "stopped" else "design not confirmed"
@@ -306,11 +308,28 @@ def cmd_report(args):
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with a usage mistake in one line (the command, what is wrong, where the help is)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def worker_count(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of worker processes (0: one per core)")
+    return value
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="codesign", description=__doc__.splitlines()[0])
+    parser = Parser(prog="codesign", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"codesign {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log what happens")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     p = sub.add_parser("build-fmu", help="build the bundled BAT FMU (cached); prints its path last")
     p.add_argument("--out", help="also copy the FMU to this file or folder")
@@ -332,7 +351,7 @@ def build_parser():
         p.add_argument("--fmu", help="replace the scenario's FMU")
 
     def study_options(p):
-        p.add_argument("--workers", type=int, default=0, help="worker processes (default: all cores)")
+        p.add_argument("--workers", type=worker_count, default=0, help="worker processes (default: all cores)")
         p.add_argument("--dask", metavar="ADDRESS",
                        help="run episodes on a Dask cluster: a scheduler address, or 'local' for one on loopback")
         p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -358,7 +377,7 @@ def build_parser():
     scenario_options(p)
     p.add_argument("--start", action="append", metavar="NAME=VALUE,...",
                    help="initial controller parameters of one run (repeat for more runs)")
-    p.add_argument("--workers", type=int, default=0, help="processes (default: all cores; 1 = serial)")
+    p.add_argument("--workers", type=worker_count, default=0, help="processes (default: all cores; 1 = serial)")
     p.add_argument("--out", help="folder for adapt.md and adapt.json")
     p.set_defaults(func=cmd_adapt)
 
@@ -366,7 +385,7 @@ def build_parser():
     scenario_options(p)
     p.add_argument("--grid", action="append", required=True, metavar="NAME=LO:HI:N",
                    help="axis: N values from LO to HI, or NAME=V1,V2,...; repeat for more axes")
-    p.add_argument("--workers", type=int, default=0, help="processes (default: all cores; 1 = serial)")
+    p.add_argument("--workers", type=worker_count, default=0, help="processes (default: all cores; 1 = serial)")
     p.add_argument("--out", help="folder for sweep.csv and sweep.md")
     p.add_argument("--best-over", metavar="NAME", help="tabulate the best value over this axis (and where)")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress lines")
@@ -418,6 +437,17 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"codesign {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `codesign scenarios | head`: the reader has gone; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as exc:  # the file system said no: an unwritable --out, a full disk, ...
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"codesign {args.command}: {where}{exc.strerror or exc} (check the path and its permissions)",
+              file=sys.stderr)
+        return 1
+    except MemoryError:
+        print(f"codesign {args.command}: out of memory", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Exceptions raised by codesign; each subclasses a builtin so callers can
 catch them as usual."""
 
-__all__ = ["CodesignError", "ToolchainError", "FMUError", "ScenarioError", "SimulationError"]
+__all__ = ["CodesignError", "ToolchainError", "ExecutorError", "FMUError", "ScenarioError", "SimulationError"]
 
 
 class CodesignError(Exception):
@@ -10,6 +10,10 @@ class CodesignError(Exception):
 
 class ToolchainError(CodesignError, RuntimeError):
     """A build tool (compiler, CMake, SUNDIALS) is missing or failed."""
+
+
+class ExecutorError(CodesignError, RuntimeError):
+    """The workers cannot be started or reached (a Dask scheduler that does not answer)."""
 
 
 class FMUError(CodesignError, ValueError):

@@ -612,7 +612,13 @@ class DaskExecutor(_Executor):
                 raise
             self.workers = n
         else:
-            self._client = distributed.Client(address, set_as_default=False)
+            try:
+                self._client = distributed.Client(address, set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                from .errors import ExecutorError
+
+                raise ExecutorError(f"cannot reach the Dask scheduler at {address} ({exc}): start one "
+                                    "(`dask scheduler` and `dask worker ADDRESS`) or use --dask local") from None
             self.workers = int(workers) if workers else max(1, sum(self._client.nthreads().values()))
         self._closed = False
 

@@ -14,6 +14,8 @@ import shutil
 import sys
 import time
 
+from .specs import values_text
+
 __all__ = ["Progress"]
 
 
@@ -197,7 +199,7 @@ class _BarSafeStream:
 
 
 def _design_text(values):
-    return ", ".join(f"{n} = {v:.4g}" for n, v in values.items())
+    return values_text(values)
 
 
 def _duration(seconds):

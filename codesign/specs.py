@@ -22,7 +22,17 @@ from .units import unit_product, unit_ratio
 
 __all__ = ["ParameterSpec", "PlantSpec", "INTERFACES", "INTEGRATORS", "LoopSpec", "ControlSpec", "LOOP_KINDS",
            "REFERENCES", "LOOP_FIELDS", "ObjectiveSpec", "AdapterSpec", "ControlSetup", "EpisodeConfig", "DesignSpace",
-           "admissible_nearest", "OuterSpec"]
+           "admissible_nearest", "OuterSpec", "value_text", "values_text"]
+
+
+def value_text(value, digits=4) -> str:
+    """A design or controller value as text: a bool as true or false, a number to ``digits`` significant digits."""
+    return ("true" if value else "false") if isinstance(value, bool) else f"{value:.{digits}g}"
+
+
+def values_text(values: dict, digits=4) -> str:
+    """``name = value, ...`` of :func:`value_text`."""
+    return ", ".join(f"{n} = {value_text(v, digits)}" for n, v in values.items())
 
 @dataclass(frozen=True)
 class ParameterSpec:

@@ -35,6 +35,7 @@ from .episode import episode_outcome, make_objective, run_episode_on
 from .errors import CodesignError
 from .rundir import create_run, load_run, write_result
 from .scenario import Scenario
+from .specs import value_text, values_text
 from .store import EpisodeRecord, Store
 
 __all__ = ["CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
@@ -337,8 +338,7 @@ def _iteration_row(scenario, iteration, summary, store, ok, failed):
 
 
 def _format_row(scenario, row):
-    design = ", ".join(f"{n} = {v:.4g}" for n, v in row["best_design"].items())
-    controller = ", ".join(f"{n} = {v:.4g}" for n, v in row["controller"].items())
+    design, controller = values_text(row["best_design"]), values_text(row["controller"])
     return (f"iteration {row['iteration']}: best {design}" + (f"; {controller}" if controller else "")
             + f"; J^ = {row['predicted_J']:.5g} +- {row['predicted_sd']:.2g}; "
             f"reduction {row['reduced_percent']:.1f} %; {row['episodes_ok']} ok, {row['episodes_failed']} failed")
@@ -484,7 +484,7 @@ def worse_than_observed(sense, J, observed, design=None) -> str:
     if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen)):
         return ""
     return (f"the perceived optimum's J = {J:.6g} is worse than J = {seen:.6g} observed at "
-            + ", ".join(f"{n} = {v:.5g}" for n, v in observed["design"].items())
+            + values_text(observed["design"], 5)
             + f" (iteration {observed['iteration']}); the response surface may be wrong there: run more "
             "iterations or a larger batch, or take the observed design")
 
@@ -520,11 +520,6 @@ def _design_variables(space) -> dict:
     return out
 
 
-def _cell(value) -> str:
-    """A design value in a table: a bool as true or false, a number to 4 significant digits."""
-    return ("true" if value else "false") if isinstance(value, bool) else f"{value:.4g}"
-
-
 def format_result(result: dict) -> str:
     """The per-iteration table (Tables 9-15) and the Table 16 comparison, as Markdown."""
     lines = []
@@ -536,7 +531,7 @@ def format_result(result: dict) -> str:
                 "% reduction"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for row in rows:
-            cells = [str(row["iteration"]), *[_cell(row['best_design'][n]) for n in design],
+            cells = [str(row["iteration"]), *[value_text(row['best_design'][n]) for n in design],
                      *[f"{row['controller'].get(n, float('nan')):.4g}" for n in controller],
                      f"{row['predicted_J']:.5g}", f"{row['reduced_percent']:.2f}"]
             lines.append("| " + " | ".join(cells) + " |")
@@ -547,6 +542,6 @@ def format_result(result: dict) -> str:
         lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for row in t:
             J = f"{row['J']:.5g}" if row["J"] is not None else f"failed: {row['reason']}"
-            lines.append("| " + " | ".join([row["case"], *[_cell(row['plant'][n]) for n in plant_names],
+            lines.append("| " + " | ".join([row["case"], *[value_text(row['plant'][n]) for n in plant_names],
                                             *[f"{row['controller'][n]:.4g}" for n in ctrl_names], J]) + " |")
     return "\n".join(lines)

@@ -404,3 +404,37 @@ def test_a_scenario_that_is_not_utf8_is_one_line_naming_the_byte_and_line(tmp_pa
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and lines == [f"codesign episode: {path}: not UTF-8 text (byte 0xe4 on line 2): "
                                               "save it as UTF-8"], proc.stderr
+
+
+@pytest.mark.parametrize("command, reason", [
+    (["run", "{scenario}", "--out", "{blocked}/run", "-q"], "cannot create the run directory (Not a directory)"),
+    (["episode", "{scenario}", "--out", "{blocked}/episode"], "Not a directory (check the path"),
+    (["export", "{finished}", "--format", "json", "--out", "{blocked}/export"], "(check the path and its permissions)"),
+    (["build-fmu", "--out", "{blocked}/fmu/BAT.fmu"], "(check the path and its permissions)"),
+    (["run", "{scenario}", "--out", "{tmp}/workers", "--workers", "-1"],
+     "argument --workers: '-1' is not a number of worker processes (0: one per core)"),
+])
+def test_an_unusable_output_or_option_is_one_line_and_leaves_nothing_behind(scenario_path, finished_run, tmp_path,
+                                                                          command, reason):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("in the way of a directory")
+    args = [a.format(scenario=scenario_path, finished=finished_run, blocked=blocked, tmp=tmp_path) for a in command]
+    proc = cli(*args)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode in (1, 2) and len(lines) == 1 and reason in lines[0], proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]  # no store, nothing half-made
+
+
+@pytest.mark.slow
+def test_an_unreachable_dask_scheduler_is_one_line_and_leaves_no_store(scenario_path, tmp_path):
+    proc = cli("run", scenario_path, "--out", tmp_path / "run", "--dask", "tcp://127.0.0.1:9", timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in \
+        lines[0], proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_output_to_a_closed_pipe_ends_quietly(tmp_path):
+    proc = subprocess.run(f"{sys.executable} -m codesign.cli scenarios | head -1", shell=True, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.stdout.count("\n") == 1 and "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
