@@ -28,6 +28,9 @@ __all__ = ["EpisodeResult", "make_objective", "episode_outcome", "run_episode", 
 
 log = logging.getLogger(__name__)
 
+#: trace rows kept in memory; past it the trace keeps every other row (its interval doubles), whatever the duration
+MAX_TRACE_ROWS = 50_000
+
 
 @dataclass
 class EpisodeResult:
@@ -149,6 +152,9 @@ def run_episode(plant, config: EpisodeConfig, wrap_adapter=None) -> EpisodeResul
             u = control(y, t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
+                if len(trace) >= MAX_TRACE_ROWS:  # a long episode: every other row, so memory stays flat
+                    del trace[1::2]
+                    trace_every *= 2
             y = plant.step(dt, u).tolist()
             t_end = t + dt
             j_inst = index_of(y, u, t_end)

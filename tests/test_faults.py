@@ -438,3 +438,23 @@ def test_output_to_a_closed_pipe_ends_quietly(tmp_path):
     proc = subprocess.run(f"{sys.executable} -m codesign.cli scenarios | head -1", shell=True, capture_output=True,
                           text=True, timeout=120)
     assert proc.stdout.count("\n") == 1 and "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+
+
+# -- 7. memory stays flat with duration ----------------------------------------------
+
+def test_a_long_episodes_trace_thins_to_a_bounded_even_record_of_the_whole_episode(scenario_path, monkeypatch):
+    from codesign import episode
+
+    scenario = load_scenario(scenario_path, assignments=["duration=60"])
+    config = scenario.episode_config()
+    config.trace_every = 1
+    full = episode.run_episode_on(scenario.fmu_path(), config)
+    monkeypatch.setattr(episode, "MAX_TRACE_ROWS", 100)
+    thinned = episode.run_episode_on(scenario.fmu_path(), config)
+    assert len(full.trace) == 1201 and thinned.J == full.J
+    times = [row[0] for row in thinned.trace]
+    assert 50 <= len(times) <= 101 and times[0] == 0.0 and times[-1] == pytest.approx(60.0)
+    steps = {round(b - a, 9) for a, b in zip(times[:-2], times[1:-1])}
+    assert len(steps) == 1  # evenly spaced: every 16th step of 0.05 s
+    kept = {row[0]: row for row in full.trace}
+    assert all(kept[min(kept, key=lambda t: abs(t - row[0]))] == row for row in thinned.trace)
