@@ -95,7 +95,7 @@ class Binder:
                                                  "an [outer] loop needs design variables: add a [design] table"))
             else:
                 self.guard(self.check_outer_settings, scenario)
-        elif d.design_typed:
+        elif d.design_typed and not d.outer_given:
             self.errors.append(ScenarioError(self.source, "outer", "a [design] table needs an [outer] loop "
                                              "(strategy = 'gp_bo' or 'g_optimal')"))
     def describe(self, scenario):

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cases import case_of
-from .errors import SimulationError
+from .errors import FMUError, SimulationError
 from .inner import build_adapter, flatness
 from .modeldesc import describe_fmu
 from .plant import FMUPlant
@@ -101,7 +101,10 @@ def run_episode_on(fmu_path, config: EpisodeConfig, wrap_adapter=None) -> Episod
     case = case_of(config.control)
     spec = config.plant_spec
     outputs = case.plant_outputs(config, lambda names: _available(fmu_path, names, spec))
-    plant = _plant_for(fmu_path, outputs, case.plant_inputs(config.control), spec)
+    try:
+        plant = _plant_for(fmu_path, outputs, case.plant_inputs(config.control), spec)
+    except (SimulationError, FMUError) as exc:  # the FMU cannot be loaded or instantiated here: the plant's failure
+        return EpisodeResult.failed(f"the plant could not be started: {exc}", failure_time=0.0)
     return run_episode(plant, config, wrap_adapter)
 
 

@@ -85,6 +85,7 @@ class Draft:
     fmu: str = BUNDLED_BAT
     dt: float = 0.025
     dt_where: str | None = None   # the field that set dt (None: the default)
+    outer_given: bool = False     # an [outer] table was read, even one with mistakes
     duration: float = 90.0
     window: list = field(default_factory=lambda: [30.0, None])
     window_start_given: bool = False
@@ -327,7 +328,9 @@ class Reader:
     def read_outer(self, outer):
         strategy = outer.get("strategy")
         if strategy not in OUTER_STRATEGIES:
+            self.draft.outer_given = True  # the table is there: no "needs an [outer] loop" besides this
             raise ScenarioError(self.source, "outer.strategy",
+                                f"missing: choose one of {', '.join(OUTER_STRATEGIES)}" if strategy is None else
                                 f"{strategy!r} is not one of {', '.join(OUTER_STRATEGIES)}")
         spec = OuterSpec(strategy)
         for name, (kind, check) in OUTER_FIELDS.items():

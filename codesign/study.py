@@ -38,7 +38,7 @@ from .scenario import Scenario
 from .specs import value_text, values_text
 from .store import EpisodeRecord, Store
 
-__all__ = ["CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
+__all__ = ["worse_than_nominal", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
            "format_result"]
 
@@ -225,9 +225,12 @@ def run_study(store: Store, scenario: Scenario, executor, progress=None) -> Stud
         ok, failed = tell_results(strategy, scenario, results)
         if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
             reasons = sorted({r.reason for r in failed})
+            at_start = all(r.summary.get("failure_time") == 0.0 for r in failed)
+            hint = ("every one before its first step: check the FMU on its own (`codesign episode`)" if at_start
+                    else "the design space or the controller is probably wrong for this plant")
             status, reason = "stopped", (f"iteration {iteration + 1}: {len(failed)} of {len(results)} episodes "
                                          f"failed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''}); "
-                                         "the design space or the controller is probably wrong for this plant")
+                                         + hint)
             break
         summary = update_strategy(strategy, scenario, iteration)
         row = _iteration_row(scenario, iteration, summary, store, ok, failed)
@@ -466,10 +469,30 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
                                           "window": [spec.warmup, spec.warmup + spec.eval_seconds]} if spec else
                                          {"duration": scenario.duration, "window": list(scenario.window)})
     out["best"] = best
-    warning = worse_than_observed(scenario.sense, best.get("objective"), observed, space.typed(final["design"]))
-    if warning:
-        out["warnings"] = [warning]  # the command line prints it
+    # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop)
+    measured = best["confirm"]["J"] if confirm is not None and confirm.ok else best.get("objective")
+    warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"])),
+                worse_than_nominal(scenario.sense, out.get("table16", ()))]
+    if any(warnings):
+        out["warnings"] = [w for w in warnings if w]  # the command line prints them
     return out
+
+
+def worse_than_nominal(sense, table16) -> str:
+    """A warning when a Table 16 row beats the optimal system, else ""."""
+    rows = {row["case"]: row for row in table16 if row["J"] is not None}
+    best = rows.get("optimal system")
+    if best is None:
+        return ""
+    better = [r for label, r in rows.items() if label != "optimal system"
+              and (r["J"] < best["J"] if sense == "min" else r["J"] > best["J"])
+              and abs(r["J"] - best["J"]) > 1e-9 * max(abs(r["J"]), abs(best["J"]))]
+    if not better:
+        return ""
+    top = (min if sense == "min" else max)(better, key=lambda r: r["J"])
+    return (f"the {top['case']} (J = {top['J']:.6g}) beats the optimal system (J = {best['J']:.6g}) in the "
+            "Table 16 comparison: the study did not find a better design than that one; run more iterations or "
+            "a larger batch, or check the inner loop's settings")
 
 
 def worse_than_observed(sense, J, observed, design=None) -> str:

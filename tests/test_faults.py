@@ -458,3 +458,11 @@ def test_a_long_episodes_trace_thins_to_a_bounded_even_record_of_the_whole_episo
     assert len(steps) == 1  # evenly spaced: every 16th step of 0.05 s
     kept = {row[0]: row for row in full.trace}
     assert all(kept[min(kept, key=lambda t: abs(t - row[0]))] == row for row in thinned.trace)
+
+
+def test_an_outer_table_without_a_strategy_is_one_line(scenario_path, tmp_path):
+    path = tmp_path / "no_strategy.toml"
+    path.write_text(scenario_path.read_text().replace('strategy = "gp_bo"\n', ""))
+    proc = cli("run", path, "--out", tmp_path / "run")
+    assert proc.returncode == 1 and proc.stderr.strip().splitlines() == [
+        f"codesign run: {path}: outer.strategy: missing: choose one of gp_bo, g_optimal"], proc.stderr

@@ -266,3 +266,16 @@ def test_progress_is_plain_lines_when_not_a_terminal():
     text = stream.getvalue()
     assert "\x1b" not in text and "\r" not in text
     assert "iteration 1: best x = 0.5" in text and "3/3 episodes, 1 failed, best J 1.5" in text
+
+
+def test_a_table16_row_that_beats_the_optimal_system_is_a_warning_naming_it():
+    from codesign.study import worse_than_nominal
+
+    table = [{"case": "optimal system", "J": 1.064}, {"case": "optimal plant, nominal controller", "J": 1.032},
+             {"case": "nominal plant, optimal controller", "J": 1.5}, {"case": "nominal system", "J": None}]
+    warning = worse_than_nominal("min", table)
+    assert warning.startswith("the optimal plant, nominal controller (J = 1.032) beats the optimal system "
+                              "(J = 1.064)")
+    assert worse_than_nominal("max", table).startswith("the nominal plant, optimal controller (J = 1.5) beats")
+    assert worse_than_nominal("min", [{"case": "optimal system", "J": 1.0}, {"case": "nominal system",
+                                                                             "J": 1.0 + 1e-12}]) == ""
