@@ -78,7 +78,11 @@ def cmd_episode(args):
 
 
 def _adapted_line(scenario, result):
-    typed = ", ".join(f"{n} = {v:.4g} {scenario.controller_unit(n)}" for n, v in result.controller.items())
+    def with_unit(name, value):
+        unit = scenario.controller_unit(name)
+        return f"{name} = {value:.4g}" + ("" if unit in ("", "1") else f" {unit}")  # dimensionless: no unit
+
+    typed = ", ".join(with_unit(n, v) for n, v in result.controller.items())
     conv = (f"converged at t = {result.convergence_time:.1f} s" if result.convergence_time is not None
             else "not converged (frozen at the latest start of the evaluation window)")
     reduced = "" if result.reduced_fraction is None else f", reduced space {100 * result.reduced_fraction:.1f} %"

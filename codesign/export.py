@@ -539,7 +539,7 @@ def export_run(run_dir, fmt, out=None, scale=None, laws="dissertation", warn=Non
     check_format(export, fmt, path)
     path.parent.mkdir(parents=True, exist_ok=True)
     write(export, fmt, path)
-    for w in export.warnings:
+    for w in dict.fromkeys(export.warnings):  # once each, however many files of the format said it
         (warn or log.warning)(w)
     return path
 
@@ -861,8 +861,8 @@ def _parameter_set(name, entries, description, export, top=False):
         if e.unit and e.base_unit is not None:
             real.set("unit", e.unit)
         elif e.unit:
-            log.warning("%s: unit %r has no SI definition in the FMU; the value is written without a unit", e.name,
-                        e.unit)
+            export.warnings.append(f"{e.name}: unit {e.unit!r} has no SI definition in the FMU; the value is "
+                                   "written without a unit")
     units = _units_element(f"{{{NS['ssv']}}}Units", entries)
     if units is not None:
         root.append(units)
