@@ -28,6 +28,7 @@ function, status, last successful time and the FMU's log lines.
 from __future__ import annotations
 
 import collections
+import contextlib
 import ctypes
 import functools
 import itertools
@@ -38,6 +39,7 @@ import pathlib
 import shutil
 import tempfile
 import weakref
+import zipfile
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -91,6 +93,58 @@ def _fmi2_log(env, instance_name, status, category, message):
             printLogMessage(env, instance_name, status, category, message)
     except Exception:  # pragma: no cover - never raise into the FMU
         log.debug("FMU log message lost", exc_info=True)
+
+
+EXTRACTION_PREFIX = "codesign-fmu-"
+#: the most an FMU's needed members may unpack to (CODESIGN_MAX_FMU_BYTES overrides it)
+MAX_EXTRACTED_BYTES = 2 << 30
+
+
+def extract_needed(fmu_path, folder, fmi_version):
+    """Unpacks what instantiating the FMU needs into ``folder``: its
+    modelDescription.xml, the binaries of this platform and resources/
+    (not the sources, documentation or other platforms' binaries), up to
+    MAX_EXTRACTED_BYTES, and no member outside the folder."""
+    from fmpy import platform, platform_tuple
+
+    here = f"binaries/{platform_tuple if fmi_version == 3 else platform}/"
+    limit = int(os.environ.get("CODESIGN_MAX_FMU_BYTES", MAX_EXTRACTED_BYTES))
+    root = pathlib.Path(folder).resolve()
+    try:
+        with zipfile.ZipFile(fmu_path) as zf:
+            members = [m for m in zf.infolist() if not m.is_dir() and (
+                m.filename == "modelDescription.xml" or m.filename.startswith((here, "resources/")))]
+            total = sum(m.file_size for m in members)
+            if total > limit:
+                raise FMUError(f"{fmu_path}: the files it needs unpack to {total / 1e6:.0f} MB, more than the "
+                               f"{limit / 1e6:.0f} MB allowed (set CODESIGN_MAX_FMU_BYTES to allow more)")
+            for m in members:
+                if not (root / m.filename).resolve().is_relative_to(root):
+                    raise FMUError(f"{fmu_path}: member {m.filename!r} would unpack outside its folder")
+                zf.extract(m, root)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise FMUError(f"{fmu_path}: cannot be unpacked ({exc})") from None
+
+
+def remove_stale_extractions():
+    """Removes the extraction folders of this user's processes that have
+    ended (killed studies leave theirs behind), once per process."""
+    if _CLEANED:
+        return
+    _CLEANED.append(True)
+    for folder in pathlib.Path(tempfile.gettempdir()).glob(f"{EXTRACTION_PREFIX}*-*"):
+        pid = folder.name[len(EXTRACTION_PREFIX):].split("-", 1)[0]
+        try:
+            if not pid.isdigit() or folder.is_symlink() or folder.stat().st_uid != os.getuid():
+                continue
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except OSError:  # alive under another user, or gone meanwhile
+            continue
+
+
+_CLEANED = []
 
 
 def _fmi2_logger():
@@ -206,7 +260,8 @@ class FMUPlant:
         self._initialized = False
         self._fmu = None
         self._solver = None
-        self._unzip_dir = tempfile.mkdtemp(prefix="codesign-fmu-")
+        remove_stale_extractions()
+        self._unzip_dir = tempfile.mkdtemp(prefix=f"{EXTRACTION_PREFIX}{os.getpid()}-")
         try:
             self._instantiate(instance_name)
         except BaseException:
@@ -289,13 +344,16 @@ class FMUPlant:
         self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {cat}: {text}")
 
     def _instantiate(self, instance_name):
-        from fmpy import extract
-
-        extract(str(self.path), self._unzip_dir)
-        if self.fmi_version == 3:
-            self._instantiate3(instance_name)
-        else:
-            self._instantiate2(instance_name)
+        extract_needed(self.path, self._unzip_dir, self.fmi_version)
+        cwd = os.getcwd()
+        try:
+            if self.fmi_version == 3:
+                self._instantiate3(instance_name)
+            else:
+                self._instantiate2(instance_name)
+        finally:
+            with contextlib.suppress(OSError):  # fmpy changes into the binary's folder and, if loading fails, stays
+                os.chdir(cwd)
         # the hot path: raw library calls with their arguments bound once
         n_in, n_out = len(self._in_vr), len(self._out_vr)
         v_in, v_out = len(self._in_val), len(self._out_val)
@@ -317,8 +375,7 @@ class FMUPlant:
 
         md = self.model_description
         cls = FMU2Model if self.interface == "model_exchange" else FMU2Slave
-        self._fmu = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
-                        modelIdentifier=self._element().modelIdentifier, instanceName=instance_name)
+        self._fmu = self._load(cls, md, instance_name)
 
         # the FMU's messages reach this plant's log through the process's one
         # dispatcher, by this componentEnvironment (see _fmi2_log)
@@ -332,7 +389,8 @@ class FMUPlant:
         _install_fmi2_proxy(cb)  # formats the FMU's printf-style messages
         self._callbacks = (cb,)  # the FMU keeps a pointer to them: keep them alive
         try:
-            self._fmu.instantiate(callbacks=cb)
+            self._instantiate_logging_on_failure(lambda logging_on: self._fmu.instantiate(callbacks=cb,
+                                                                                          loggingOn=logging_on))
         except Exception as exc:
             raise SimulationError(f"{self.path}: fmi2Instantiate failed: {self._log_tail()}",
                                   "fmi2Instantiate", 3, 0.0, self.log) from exc
@@ -348,16 +406,16 @@ class FMUPlant:
         md = self.model_description
         me = self.interface == "model_exchange"
         cls = FMU3Model if me else FMU3Slave
-        self._fmu = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
-                        modelIdentifier=self._element().modelIdentifier, instanceName=instance_name)
+        self._fmu = self._load(cls, md, instance_name)
 
         def log_message(env, status, category, message):  # fmi3LogMessageCallback: the message is formatted
             self._log_line(status, category, message)
 
         self._callbacks = (log_message,)
         function = "fmi3InstantiateModelExchange" if me else "fmi3InstantiateCoSimulation"
-        try:
-            self._fmu.instantiate(logMessage=log_message)  # fmpy keeps the ctypes callback alive
+        try:  # fmpy keeps the ctypes callback alive
+            self._instantiate_logging_on_failure(lambda logging_on: self._fmu.instantiate(logMessage=log_message,
+                                                                                          loggingOn=logging_on))
         except Exception as exc:
             raise SimulationError(f"{self.path}: {function} failed: {self._log_tail()}",
                                   function, 3, 0.0, self.log) from exc
@@ -373,6 +431,26 @@ class FMUPlant:
         self._last_successful_time = ctypes.c_double(0.0)
         self._step_outputs = tuple(ctypes.byref(x) for x in (self._event_handling_needed, self._terminate_simulation,
                                                              self._early_return, self._last_successful_time))
+
+    def _load(self, cls, md, instance_name):
+        """fmpy's FMU object, its shared library loaded (FMUError naming the binary when it cannot be)."""
+        try:
+            return cls(guid=md.guid, unzipDirectory=self._unzip_dir, modelIdentifier=self._element().modelIdentifier,
+                       instanceName=instance_name)
+        except Exception as exc:  # fmpy raises a bare Exception for a missing or unloadable library
+            text = str(exc).replace(self._unzip_dir + os.sep, "")
+            raise FMUError(f"{self.path}: its binary for this platform cannot be loaded ({text})") from None
+
+    def _instantiate_logging_on_failure(self, instantiate):
+        """Instantiates with logging off (the episodes' speed); if that fails
+        without a word, once more with logging on, so the FMU says why (some
+        exporters, PythonFMU among them, log nothing otherwise)."""
+        try:
+            instantiate(False)
+        except Exception:
+            if self.log:
+                raise
+            instantiate(True)
 
     def _log_tail(self, n=3):
         lines = list(self.log)[-n:]

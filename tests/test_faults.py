@@ -466,3 +466,76 @@ def test_an_outer_table_without_a_strategy_is_one_line(scenario_path, tmp_path):
     proc = cli("run", path, "--out", tmp_path / "run")
     assert proc.returncode == 1 and proc.stderr.strip().splitlines() == [
         f"codesign run: {path}: outer.strategy: missing: choose one of gp_bo, g_optimal"], proc.stderr
+
+
+def zipped_copy(source, dest, change):
+    """A copy of the FMU ``source`` with ``change(name, data) -> data or None (left out)`` applied to each member,
+    and ``change(None, None)`` -> {name: data} of members to add."""
+    import zipfile
+
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = change(item.filename, zin.read(item))
+            if data is not None:
+                zout.writestr(item.filename, data)
+        for name, data in (change(None, None) or {}).items():
+            zout.writestr(name, data)
+    return dest
+
+
+def test_an_fmu_whose_binary_will_not_load_is_one_line_for_every_episode_not_a_crash(scenario_path, tmp_path):
+    broken = zipped_copy(build("oscillator"), tmp_path / "broken.fmu",
+                         lambda name, data: b"not a shared library" if name and name.endswith(".so") else data)
+    path = tmp_path / "broken.toml"
+    path.write_text(scenario_path.read_text().replace(str(build("oscillator")), str(broken)))
+    proc = cli("episode", path, "--out", tmp_path / "episode")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "its binary for this platform cannot be loaded" in proc.stderr and "file too short" in proc.stderr, lines
+    proc = cli("run", path, "--out", tmp_path / "run", "-q", "--workers", "1")
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert result["status"] == "stopped" and result["episodes"]["failed"] == 3, result["episodes"]
+    assert "every one before its first step: check the FMU on its own" in result["reason"]
+    # the second and third episodes in the same worker say the same, not "No such file or directory"
+    assert "No such file" not in result["reason"] and proc.returncode == 1
+
+
+def test_only_what_the_fmu_needs_is_unpacked_within_a_size_limit(tmp_path, monkeypatch):
+    from codesign.errors import FMUError
+    from codesign.plant import extract_needed
+
+    source = build("oscillator")
+    bulky = zipped_copy(source, tmp_path / "bulky.fmu", lambda name, data: data if name else {
+        "documentation/manual.bin": bytes(50_000_000), "sources/model.c": b"int x;",
+        "binaries/win64/Oscillator.dll": b"MZ", "resources/table.csv": b"1,2\n"})
+    folder = tmp_path / "unpacked"
+    folder.mkdir()
+    extract_needed(bulky, folder, 2)
+    files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+    assert files == ["binaries/linux64/Oscillator.so", "modelDescription.xml", "resources/table.csv"]
+    monkeypatch.setenv("CODESIGN_MAX_FMU_BYTES", "1000")
+    with pytest.raises(FMUError, match=r"unpack to 0 MB, more than the 0 MB allowed \(set CODESIGN_MAX_FMU_BYTES"):
+        extract_needed(bulky, tmp_path / "small", 2)
+    monkeypatch.delenv("CODESIGN_MAX_FMU_BYTES")
+    slip = zipped_copy(source, tmp_path / "slip.fmu", lambda name, data: data if name else {
+        "resources/../../outside.txt": b"planted"})
+    with pytest.raises(FMUError, match="would unpack outside its folder"):
+        extract_needed(slip, tmp_path / "slipped", 2)
+    assert not (tmp_path / "outside.txt").exists()
+
+
+def test_extraction_folders_of_killed_processes_are_removed_at_the_next_start(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    tmp = tmp_path / "tmp"
+    left = tmp / f"codesign-fmu-{dead.pid}-abcd"
+    alive = tmp / f"codesign-fmu-{os.getpid()}-efgh"
+    for folder in (left, alive):
+        (folder / "binaries").mkdir(parents=True)
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); from build import build; "
+            "from codesign.plant import FMUPlant; FMUPlant(build('oscillator'), [], ['x']).close()")
+    proc = subprocess.run([sys.executable, "-c", code, str(REPO / "tests" / "fmus")], capture_output=True, text=True,
+                          env={**os.environ, "TMPDIR": str(tmp)}, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert not left.exists() and alive.exists()  # a live process's folder is its own
+    assert [p.name for p in tmp.iterdir() if p.name.startswith("codesign-fmu-")] == [alive.name]
