@@ -37,7 +37,7 @@ log = logging.getLogger(__name__)
 # what a build reads; pyproject.toml ships the same files as codesign.bundled.fmus package data
 SOURCE_PATTERNS = ("CMakeLists.txt", "*.cmake", "modelDescription.xml", "modelDescription3.xml", "src/*",
                    "documentation/**/*")
-SUNDIALS_LIBS = ("cvode", "nvecserial", "sunnonlinsolfixedpoint")
+SUNDIALS_LIBS = ("cvode", "nvecserial", "sunlinsoldense", "sunmatrixdense")
 INSTALL_HINT = {
     "cmake": "apt-get install cmake (or pip install cmake)",
     "compiler": "apt-get install gcc",

@@ -16,7 +16,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h)
-foreach(lib cvode nvecserial sunnonlinsolfixedpoint)
+foreach(lib cvode nvecserial sunlinsoldense sunmatrixdense)
   find_library(SUNDIALS_${lib}_STATIC NAMES libsundials_${lib}.a)
   if(NOT SUNDIALS_${lib}_STATIC OR NOT SUNDIALS_INCLUDE_DIR)
     message(FATAL_ERROR "SUNDIALS static library libsundials_${lib}.a not found "

@@ -44,7 +44,7 @@
     <Category name="logStatusError" description="Errors: bad parameters, invalid calls"/>
     <Category name="logSolver" description="CVODE statistics per doStep"/>
   </LogCategories>
-  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="1e-06" stepSize="0.025"/>
+  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="0.0001" stepSize="0.025"/>
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="K_A" valueReference="1" description="Stabiliser reference-area scale factor, both stabilisers" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="1.0" min="0.25" max="3.0"/>
@@ -206,10 +206,10 @@
       <Real unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     </ScalarVariable>
     <!-- 54 --><ScalarVariable name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="1e-06" min="1e-12" max="0.01"/>
+      <Real unit="1" start="0.0001" min="1e-12" max="0.01"/>
     </ScalarVariable>
-    <!-- 55 --><ScalarVariable name="atol" valueReference="55" description="CVODE absolute tolerance (states in SI units)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="1e-08" min="1e-14" max="0.01"/>
+    <!-- 55 --><ScalarVariable name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="1e-06" min="1e-14" max="0.01"/>
     </ScalarVariable>
     <!-- 56 --><ScalarVariable name="max_steps" valueReference="56" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="5000.0" min="10.0" max="10000000.0"/>

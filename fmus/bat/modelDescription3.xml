@@ -45,7 +45,7 @@
     <Category name="logStatusError" description="Errors: bad parameters, invalid calls"/>
     <Category name="logSolver" description="CVODE statistics per doStep"/>
   </LogCategories>
-  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="1e-06" stepSize="0.025"/>
+  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="0.0001" stepSize="0.025"/>
   <ModelVariables>
     <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s" description="Simulation time"/>
     <Float64 name="K_A" valueReference="1" description="Stabiliser reference-area scale factor, both stabilisers" causality="parameter" variability="fixed" initial="exact" unit="1" start="1.0" min="0.25" max="3.0"/>
@@ -101,8 +101,8 @@
     <Float64 name="dTheta0" valueReference="51" description="Initial azimuth rate" causality="parameter" variability="fixed" initial="exact" unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     <Float64 name="dPhi0" valueReference="52" description="Initial zenith rate" causality="parameter" variability="fixed" initial="exact" unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     <Float64 name="dPsi0" valueReference="53" description="Initial twist rate" causality="parameter" variability="fixed" initial="exact" unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
-    <Float64 name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact" unit="1" start="1e-06" min="1e-12" max="0.01"/>
-    <Float64 name="atol" valueReference="55" description="CVODE absolute tolerance (states in SI units)" causality="parameter" variability="fixed" initial="exact" unit="1" start="1e-08" min="1e-14" max="0.01"/>
+    <Float64 name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact" unit="1" start="0.0001" min="1e-12" max="0.01"/>
+    <Float64 name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)" causality="parameter" variability="fixed" initial="exact" unit="1" start="1e-06" min="1e-14" max="0.01"/>
     <Float64 name="max_steps" valueReference="56" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact" unit="1" start="5000.0" min="10.0" max="10000000.0"/>
     <Float64 name="u_center" valueReference="57" description="Commanded release speed of the centre (forward) tether" causality="input" variability="continuous" unit="m/s" start="0.0"/>
     <Float64 name="u_stbd" valueReference="58" description="Commanded release speed of the starboard tether" causality="input" variability="continuous" unit="m/s" start="0.0"/>

@@ -157,8 +157,11 @@ VARIABLES = [
     P("dPhi0", 0.0, -10.0, 10.0, "rad/s", "initial", "Initial zenith rate", "at rest"),
     P("dPsi0", 0.0, -10.0, 10.0, "rad/s", "initial", "Initial twist rate", "at rest"),
     # solver
-    P("rtol", 1e-6, 1e-12, 1e-2, "1", "solver", "CVODE relative tolerance", "FMI default-tolerance practice"),
-    P("atol", 1e-8, 1e-14, 1e-2, "1", "solver", "CVODE absolute tolerance (states in SI units)", "well below state magnitudes"),
+    P("rtol", 1e-4, 1e-12, 1e-2, "1", "solver", "CVODE relative tolerance",
+      "closed-loop accuracy against rtol 1e-10 (docs/bat_model.md, Integration)"),
+    P("atol", 1e-6, 1e-14, 1e-2, "1", "solver",
+      "CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)",
+      "well below state magnitudes; a rate error held 1 ms moves an angle by atol"),
     P("max_steps", 5000, 10, 1e7, "1", "solver", "CVODE internal-step limit per doStep", "bound on internal steps"),
     # inputs
     I("u_center", 0.0, "m/s", "Commanded release speed of the centre (forward) tether"),
@@ -249,7 +252,7 @@ def _shared_blocks():
     for cat, text in LOG_CATEGORIES:
         out.append(f'    <Category name="{cat}" description={quoteattr(text)}/>')
     out.append('  </LogCategories>')
-    out.append('  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="1e-06" stepSize="0.025"/>')
+    out.append('  <DefaultExperiment startTime="0.0" stopTime="60.0" tolerance="0.0001" stepSize="0.025"/>')
     return out
 
 

@@ -254,6 +254,18 @@ static void induced_angle(double dl, double dl_d, double dl_dd, double a, double
     out[2] = a * dl_dd / s - 2.0 * a * dl * dl_d * dl_d / (s * s);
 }
 
+void bat_winch(const BatVariables *v, const double x0[BAT_NX], double dt, double x[BAT_NX])
+{
+    const double commands[3] = {v->u_center, v->u_stbd, v->u_port};
+    const double decay = exp(-dt / v->tau_winch), settled = -expm1(-dt / v->tau_winch); /* 1 - decay */
+    for (int i = 0; i < 3; i++) {
+        /* s' = (c - s) / tau with c held (the same saturated command as bat_rhs), l' = s */
+        const double c = clamp(commands[i], -v->u_max, v->u_max), lag = x0[9 + i] - c;
+        x[9 + i] = c + lag * decay;
+        x[6 + i] = x0[6 + i] + c * dt + lag * v->tau_winch * settled;
+    }
+}
+
 void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
              double xdot[BAT_NX], BatEval *ev_out)
 {

@@ -38,6 +38,11 @@ int bat_initial_state(const BatVariables *v, double x[BAT_NX], char *msg, size_t
 void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
              double xdot[BAT_NX], BatEval *ev);
 
+/* Tether lengths and speeds (x[6..11]) dt after x0 with the commands of v
+   held: eq 5 with the first-order winch lag, solved exactly; the other
+   entries of x are left alone. */
+void bat_winch(const BatVariables *v, const double x0[BAT_NX], double dt, double x[BAT_NX]);
+
 /* Writes all outputs of v for state x. */
 void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX]);
 

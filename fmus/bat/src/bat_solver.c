@@ -1,8 +1,12 @@
 /* The BAT FMU's engine, shared by the FMI 2.0 and FMI 3.0 co-simulation
    wrappers (see bat_solver.h).  SUNDIALS CVODE integrates the model inside
-   the communication step: Adams with fixed-point iteration (the model is not
-   stiff at its nominal winch lag, and a restart after every changed input
-   then needs no Jacobian). */
+   the communication step.  Every changed input is a jump in the right-hand
+   side, so CVODE restarts at order 1 in most steps (docs/bat_model.md,
+   Integration): the winches are solved exactly over the held step, CVODE
+   integrates the six mechanical states with Adams-Moulton and Newton
+   iteration on a difference-quotient Jacobian kept across restarts, and the
+   restart begins with the step that passed at order 1 in the previous one. */
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -42,22 +46,69 @@ void bat_set_start_values(BatSolver *b)
     b->s.phase = PHASE_INSTANTIATED;
     b->s.terminated = 0;
     b->s.last_successful_time = 0.0;
-    b->s.h_last = 0.0;
+    b->s.h_start = 0.0;
+    b->s.jacobian_age = BAT_JACOBIAN_MAX_AGE;
+    b->s.jacobian_calls = 0;
     b->outputs_stale = 1;
     b->needs_reinit = 1;
 }
 
 /* ---- CVODE callbacks --------------------------------------------------- */
 
+/* The full state at time t of the current step: the mechanical states from
+   CVODE's y, the winch states in closed form from the step's start. */
+static void full_state(const BatSolver *b, double t, const double *y, double x[BAT_NX])
+{
+    memcpy(x, y, BAT_NM * sizeof(double));
+    bat_winch(&b->s.v, b->s.x, t - b->s.time, x);
+}
+
 static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
 {
-    (void)t;
     BatSolver *b = (BatSolver *)user;
-    bat_rhs(&b->s.v, &b->d, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot), NULL);
-    const double *f = N_VGetArrayPointer(ydot);
-    for (int i = 0; i < BAT_NX; i++)
+    double x[BAT_NX], xdot[BAT_NX];
+    full_state(b, t, N_VGetArrayPointer(y), x);
+    bat_rhs(&b->s.v, &b->d, x, xdot, NULL);
+    double *f = N_VGetArrayPointer(ydot);
+    for (int i = 0; i < BAT_NM; i++) {
+        f[i] = xdot[i];
         if (!isfinite(f[i]))
             return 1; /* recoverable: CVODE retries with a smaller step */
+    }
+    return 0;
+}
+
+/* Jacobian for the Newton iteration, by forward differences.  It only steers
+   the iteration (the error test decides the accuracy), and CVODE itself
+   reuses one for up to 51 steps; its restart would recompute it every
+   doStep, so the last one serves again unless it is BAT_JACOBIAN_MAX_AGE
+   doSteps old or CVODE asks twice within a doStep (the iteration failed). */
+static int jacobian(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user, N_Vector tmp1, N_Vector tmp2,
+                    N_Vector tmp3)
+{
+    (void)tmp1; (void)tmp2; (void)tmp3;
+    BatSolver *b = (BatSolver *)user;
+    BatSnapshot *s = &b->s;
+    if (s->jacobian_age >= BAT_JACOBIAN_MAX_AGE || s->jacobian_calls > 0) {
+        const double *yv = N_VGetArrayPointer(y), *f0 = N_VGetArrayPointer(fy);
+        const double sqrt_eps = sqrt(DBL_EPSILON);
+        for (int j = 0; j < BAT_NM; j++) {
+            double x[BAT_NX], xdot[BAT_NX];
+            full_state(b, t, yv, x);
+            /* angles and rates are of order 1 (rad, rad/s) */
+            const double increment = sqrt_eps * fmax(fabs(yv[j]), 0.1);
+            x[j] += increment;
+            bat_rhs(&s->v, &b->d, x, xdot, NULL);
+            b->jacobian_rhs_evals++;
+            for (int i = 0; i < BAT_NM; i++)
+                s->jacobian[j * BAT_NM + i] = (xdot[i] - f0[i]) / increment;
+        }
+        s->jacobian_age = 0;
+    }
+    s->jacobian_calls++;
+    for (int j = 0; j < BAT_NM; j++)
+        for (int i = 0; i < BAT_NM; i++)
+            SM_ELEMENT_D(J, i, j) = s->jacobian[j * BAT_NM + i];
     return 0;
 }
 
@@ -71,16 +122,16 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
 /* Root functions: tether tension, altitude of the centre of mass, zenith, twist. */
 static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
 {
-    (void)t;
     BatSolver *b = (BatSolver *)user;
-    double xdot[BAT_NX];
+    double x[BAT_NX], xdot[BAT_NX];
     BatEval ev;
-    bat_rhs(&b->s.v, &b->d, N_VGetArrayPointer(y), xdot, &ev);
+    full_state(b, t, N_VGetArrayPointer(y), x);
+    bat_rhs(&b->s.v, &b->d, x, xdot, &ev);
     const double *r = b->d.r_cm;
     g[0] = ev.tension;
     g[1] = ev.pB[2] + ev.R[6] * r[0] + ev.R[7] * r[1] + ev.R[8] * r[2];
-    g[2] = N_VGetArrayPointer(y)[1] - MIN_ZENITH;
-    g[3] = MAX_TWIST - fabs(N_VGetArrayPointer(y)[0] + N_VGetArrayPointer(y)[2]);
+    g[2] = x[1] - MIN_ZENITH;
+    g[3] = MAX_TWIST - fabs(x[0] + x[2]);
     return 0;
 }
 
@@ -119,15 +170,21 @@ int bat_solver_create(BatSolver *b)
 {
     if (SUNContext_Create(NULL, &b->ctx) != 0)
         return 1;
-    b->y = N_VNew_Serial(BAT_NX, b->ctx);
+    b->y = N_VNew_Serial(BAT_NM, b->ctx);
+    b->abstol = N_VNew_Serial(BAT_NM, b->ctx);
     b->cvode = CVodeCreate(CV_ADAMS, b->ctx);
-    if (!b->y || !b->cvode)
+    if (!b->y || !b->abstol || !b->cvode)
         return 1;
-    memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
+    memcpy(N_VGetArrayPointer(b->y), b->s.x, BAT_NM * sizeof(double));
     if (CVodeInit(b->cvode, cvode_rhs, b->s.time, b->y) != CV_SUCCESS)
         return 1;
-    b->NLS = SUNNonlinSol_FixedPoint(b->y, 0, b->ctx);
-    if (!b->NLS || CVodeSetNonlinearSolver(b->cvode, b->NLS) != CV_SUCCESS)
+    /* Newton iteration (CVODE's default) with a dense 6x6 direct solver: the
+       yaw-rate mode (about -160 /s) and the stiff coupling of the rates would
+       keep a fixed-point iteration below about 1 ms steps */
+    b->J = SUNDenseMatrix(BAT_NM, BAT_NM, b->ctx);
+    b->LS = b->J ? SUNLinSol_Dense(b->y, b->J, b->ctx) : NULL;
+    if (!b->LS || CVodeSetLinearSolver(b->cvode, b->LS, b->J) != CV_SUCCESS
+        || CVodeSetJacFn(b->cvode, jacobian) != CV_SUCCESS)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
@@ -138,21 +195,31 @@ int bat_solver_create(BatSolver *b)
 void bat_solver_free(BatSolver *b)
 {
     if (b->cvode) CVodeFree(&b->cvode);
-    if (b->NLS) SUNNonlinSolFree(b->NLS);
+    if (b->LS) SUNLinSolFree(b->LS);
+    if (b->J) SUNMatDestroy(b->J);
     if (b->y) N_VDestroy(b->y);
+    if (b->abstol) N_VDestroy(b->abstol);
     if (b->ctx) SUNContext_Free(&b->ctx);
-    b->cvode = NULL; b->NLS = NULL; b->y = NULL; b->ctx = NULL;
+    b->cvode = NULL; b->LS = NULL; b->J = NULL; b->y = NULL; b->abstol = NULL; b->ctx = NULL;
 }
 
 static int solver_reinit(BatSolver *b)
 {
-    memcpy(N_VGetArrayPointer(b->y), b->s.x, sizeof b->s.x);
+    memcpy(N_VGetArrayPointer(b->y), b->s.x, BAT_NM * sizeof(double));
     if (CVodeReInit(b->cvode, b->s.time, b->y) != CV_SUCCESS)
         return 1;
-    /* start from the last step size instead of CVODE's estimate: the restart
-       after a changed input then costs no extra right-hand-side evaluations */
-    CVodeSetInitStep(b->cvode, b->s.h_last);
-    CVodeSStolerances(b->cvode, b->s.v.rtol, b->s.v.atol);
+    /* CVODE restarts at order 1: begin with the step that passed at order 1
+       after the previous restart instead of CVODE's estimate (which costs
+       right-hand sides) or the last step (taken at a higher order, it fails
+       the order-1 error test) */
+    CVodeSetInitStep(b->cvode, b->s.h_start);
+    /* per component: the angles atol, the rates atol / 1 ms */
+    double *abstol = N_VGetArrayPointer(b->abstol);
+    for (int i = 0; i < 3; i++) {
+        abstol[i] = b->s.v.atol;
+        abstol[3 + i] = b->s.v.atol / 1e-3;
+    }
+    CVodeSVtolerances(b->cvode, b->s.v.rtol, b->abstol);
     CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
     /* the roots are failure conditions; report them only when crossed downward */
     int direction[N_ROOTS] = {-1, -1, -1, -1};
@@ -379,7 +446,8 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
         bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep at t = %.9g s but the FMU is at t = %.9g s", api, t, b->s.time);
         return BAT_ERROR;
     }
-    if (b->needs_reinit) {
+    const int restart = b->needs_reinit;
+    if (restart) {
         if (solver_reinit(b))
             return bat_fail(b, "CVodeReInit failed%s", "");
         /* CVODE detects sign changes only; new inputs can start the step invalid */
@@ -390,7 +458,11 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
             return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t);
         }
     }
+    if (b->s.jacobian_age < BAT_JACOBIAN_MAX_AGE)
+        b->s.jacobian_age++;
+    b->s.jacobian_calls = 0;
     long steps0 = 0, rhs0 = 0, steps1 = 0, rhs1 = 0;
+    const long jacobian_rhs0 = b->jacobian_rhs_evals;
     CVodeGetNumSteps(b->cvode, &steps0);
     CVodeGetNumRhsEvals(b->cvode, &rhs0);
     const double t_end = t + h;
@@ -400,21 +472,24 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
     CVodeGetNumSteps(b->cvode, &steps1);
     CVodeGetNumRhsEvals(b->cvode, &rhs1);
     b->s.v.cvode_steps = (double)(steps1 - steps0);
-    if (steps1 > 0) {
-        realtype h_last;
-        CVodeGetLastStep(b->cvode, &h_last);
-        b->s.h_last = h_last;
+    if (restart && steps1 > 0) {
+        realtype h_first;
+        CVodeGetActualInitStep(b->cvode, &h_first);
+        b->s.h_start = h_first;
     }
-    b->s.v.cvode_rhs_evals = (double)(rhs1 - rhs0);
-    bat_log(b, BAT_OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations", t_end, steps1 - steps0, rhs1 - rhs0);
+    /* the model's evaluations: CVODE's and those of the Jacobian */
+    const long rhs_evals = (rhs1 - rhs0) + (b->jacobian_rhs_evals - jacobian_rhs0);
+    b->s.v.cvode_rhs_evals = (double)rhs_evals;
+    bat_log(b, BAT_OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations", t_end, steps1 - steps0, rhs_evals);
 
-    const double *y = N_VGetArrayPointer(b->y);
+    double x[BAT_NX];
+    full_state(b, t_reached, N_VGetArrayPointer(b->y), x);
     for (int i = 0; i < BAT_NX; i++)
-        if (!isfinite(y[i])) {
+        if (!isfinite(x[i])) {
             b->needs_reinit = 1;
             return discard(b, "the state is no longer finite (the simulation diverged)", b->s.time);
         }
-    memcpy(b->s.x, y, sizeof b->s.x);
+    memcpy(b->s.x, x, sizeof b->s.x);
     b->s.time = t_reached;
     b->outputs_stale = 1;
     if (flag == CV_ROOT_RETURN) {

@@ -1,8 +1,9 @@
 /* The BAT FMU's engine, shared by the FMI 2.0 (fmi2_bat.c) and FMI 3.0
    (fmi3_bat.c) co-simulation wrappers: instance phases, variable access,
    parameter checks at the end of initialization, SUNDIALS CVODE inside the
-   communication step (Adams with fixed-point iteration, root functions for
-   the failure conditions) and FMU state snapshots.
+   communication step (Adams-Moulton with Newton iteration on the six
+   mechanical states, the winches integrated exactly over the held step, root
+   functions for the failure conditions) and FMU state snapshots.
 
    The wrappers own memory allocation and translate the BatStatus values,
    which equal the fmi2Status and fmi3Status codes, to their API.  Messages
@@ -16,9 +17,17 @@
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
 
 #include "bat_model.h"
+
+/* CVODE integrates Theta, Phi, Psi and their rates; the winch states
+   (tether lengths and speeds, x[6..11]) have a closed form over a step with
+   held commands (eq 5 with the first-order lag). */
+#define BAT_NM 6
+/* A Jacobian older than this many doSteps is recomputed at the next restart. */
+#define BAT_JACOBIAN_MAX_AGE 20
 
 /* Same numbers as fmi2Status and fmi3Status. */
 typedef enum { BAT_OK = 0, BAT_WARNING = 1, BAT_DISCARD = 2, BAT_ERROR = 3, BAT_FATAL = 4 } BatStatus;
@@ -33,7 +42,12 @@ typedef struct {
     int phase;
     int terminated;
     double last_successful_time;
-    double h_last; /* CVODE's last internal step size (0: let CVODE choose) */
+    double h_start;  /* first internal step of the last doStep: the next restart's guess (0: CVODE's estimate) */
+    /* Newton iteration matrix's Jacobian, kept across restarts (see jacobian() in bat_solver.c);
+       in the snapshot so that a restored state integrates bit for bit alike */
+    double jacobian[BAT_NM * BAT_NM];
+    int jacobian_age;     /* doSteps since it was computed; >= BAT_JACOBIAN_MAX_AGE: none */
+    int jacobian_calls;   /* CVODE's requests in the current doStep */
 } BatSnapshot;
 
 /* Receives one formatted log message. */
@@ -51,11 +65,14 @@ typedef struct {
     SUNContext ctx;
     void *cvode;
     N_Vector y;
-    SUNNonlinearSolver NLS;
+    SUNMatrix J;
+    SUNLinearSolver LS;
+    N_Vector abstol;
+    long jacobian_rhs_evals; /* right-hand sides spent on Jacobians, all told */
 } BatSolver;
 
 /* Serialized snapshot: a magic number, then the BatSnapshot. */
-#define BAT_SNAPSHOT_MAGIC 0x42415431u /* "BAT1" */
+#define BAT_SNAPSHOT_MAGIC 0x42415432u /* "BAT2" */
 #define BAT_SERIALIZED_SIZE (sizeof(unsigned) + sizeof(BatSnapshot))
 
 /* Errors and discards are always passed on; the rest only with debug logging. */
