@@ -25,7 +25,17 @@ excluded), except for ``simulate_fmu``, which is timed as a whole call.
 At the end the final x, z and Phi of every method are compared with the C
 driver's (inputs not set) to within 1e-6.
 
-Usage:  python bench/bench_fmu.py [--seconds 3000] [--dt 0.025]
+Then the inputs of real closed-loop episodes: ``scenarios/squarewave.toml``
+and ``scenarios/stationary.toml`` (``--episode-seconds``, default 300 s) are
+run once through ``run_episode`` (timed: the closed loop with its Python
+controller), recording every input vector; ``FMUPlant.step(dt, u_k)`` and the
+C driver (``--replay``) then replay them with the scenario's plant
+parameters.  The closed loop is set against a bare ``FMU2Slave``
+doStep+getReal loop over the same FMU and parameters with constant inputs for
+the same simulated time (issue 16: at most 2.5x, and at most 8 right-hand
+sides per control step).
+
+Usage:  python bench/bench_fmu.py [--seconds 3000] [--dt 0.025] [--episode-seconds 300]
 """
 from __future__ import annotations
 
@@ -43,10 +53,15 @@ import numpy as np
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 
+from codesign.cases.bat import BAT_INPUTS, plant_outputs
+from codesign.episode import run_episode
 from codesign.fmubuild import build_fmu
 from codesign.plant import FMUPlant
+from codesign.scenario import load_scenario
 
 HERE = pathlib.Path(__file__).resolve().parent
+SCENARIOS = HERE.parent / "scenarios"
+EPISODES = ("squarewave", "stationary")
 DRIVER_SOURCE = HERE / "fmu_driver.c"
 
 INPUTS = ["u_center", "u_stbd", "u_port", "rudder", "v_wind_x", "v_wind_y", "v_wind_z"]
@@ -86,7 +101,7 @@ def run_simulate_fmu(fmu_path, seconds, dt) -> Result:
 
 # -- 2. direct fmpy FMU2Slave loop ---------------------------------------------
 
-def run_fmu2slave(md, unzip_dir, seconds, dt) -> Result:
+def run_fmu2slave(md, unzip_dir, seconds, dt, parameters=None, label="fmpy FMU2Slave loop", mode=NOT_SET) -> Result:
     refs = {v.name: v.valueReference for v in md.modelVariables}
     vrs = [refs[n] for n in OUTPUTS + STATS]
     i_steps, i_rhs = len(OUTPUTS), len(OUTPUTS) + 1
@@ -95,6 +110,8 @@ def run_fmu2slave(md, unzip_dir, seconds, dt) -> Result:
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
+    if parameters:
+        fmu.setReal([refs[k] for k in parameters], list(parameters.values()))
     fmu.exitInitializationMode()
 
     n, t, steps, rhs = round(seconds / dt), 0.0, 0.0, 0.0
@@ -109,7 +126,61 @@ def run_fmu2slave(md, unzip_dir, seconds, dt) -> Result:
 
     fmu.terminate()
     fmu.freeInstance()
-    return Result("fmpy FMU2Slave loop", NOT_SET, wall, steps / n, rhs / n, _final(values))
+    return Result(label, mode, wall, steps / n, rhs / n, _final(values))
+
+
+# -- 5. closed-loop episodes, and their inputs replayed ------------------------------
+
+class RecordingPlant:
+    """An FMUPlant that keeps every input vector and the CVODE statistics of every step."""
+
+    def __init__(self, plant):
+        self.plant, self.output_names = plant, plant.output_names
+        self.inputs, self.rhs, self.steps = [], [], []
+        self.i_steps, self.i_rhs = plant.output_names.index("cvode_steps"), plant.output_names.index("cvode_rhs_evals")
+
+    def reset(self, parameters=None):
+        return self.plant.reset(parameters)
+
+    def step(self, dt, u):
+        self.inputs.append(tuple(u))
+        y = self.plant.step(dt, u)
+        self.steps.append(y[self.i_steps])
+        self.rhs.append(y[self.i_rhs])
+        return y
+
+
+def run_closed_loop(fmu_path, scenario, seconds):
+    """One closed-loop episode (timed by run_episode), its inputs and plant parameters."""
+    sc = load_scenario(SCENARIOS / f"{scenario}.toml", assignments=[f"duration={seconds:g}"])
+    config = sc.episode_config()
+    config.trace_every = 0
+    with FMUPlant(fmu_path, BAT_INPUTS, plant_outputs((*CHECKED, *STATS))) as plant:
+        rec = RecordingPlant(plant)
+        result = run_episode(rec, config)
+        final = dict(zip(plant.output_names, plant.read()))
+    if not result.ok:
+        sys.exit(f"{scenario}: the closed-loop episode failed: {result.reason}")
+    mode = f"{scenario} episode"
+    res = Result("closed loop run_episode", mode, result.wall_seconds, float(np.mean(rec.steps)),
+                 float(np.mean(rec.rhs)), {n: float(final[n]) for n in CHECKED})
+    return res, np.array(rec.inputs), dict(config.plant), config.dt
+
+
+def run_plant_replay(fmu_path, parameters, rows, dt, mode) -> Result:
+    i_steps, i_rhs = len(OUTPUTS), len(OUTPUTS) + 1
+    steps = rhs = 0.0
+    with FMUPlant(fmu_path, inputs=BAT_INPUTS, outputs=OUTPUTS + STATS) as plant:
+        plant.reset(parameters)
+        step = plant.step
+        t0 = time.perf_counter()
+        for u in rows:
+            out = step(dt, u)
+            steps += out[i_steps]
+            rhs += out[i_rhs]
+        wall = time.perf_counter() - t0
+        final = _final(out)
+    return Result("FMUPlant.step(dt, u_k)", mode, wall, steps / len(rows), rhs / len(rows), final)
 
 
 # -- 3. codesign FMUPlant --------------------------------------------------------
@@ -142,7 +213,8 @@ def compile_driver(tmp: pathlib.Path) -> pathlib.Path:
     return exe
 
 
-def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs) -> Result:
+def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs, replay=None, parameters=None,
+               mode=None) -> Result:
     refs = {v.name: v.valueReference for v in md.modelVariables}
     model = md.coSimulation.modelIdentifier
     cmd = [str(exe),
@@ -155,47 +227,72 @@ def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs) -> Res
            "--inputs", ",".join(f"{refs[n]}={v!r}" for n, v in zip(INPUTS, input_values))]
     if set_inputs:
         cmd.append("--set-inputs")
+    if replay is not None:
+        cmd += ["--replay", str(replay)]
+    if parameters:
+        cmd += ["--params", ",".join(f"{refs[k]}={float(v)!r}" for k, v in parameters.items())]
     proc = subprocess.run(cmd, check=True, capture_output=True, text=True)
     data = json.loads(proc.stdout.strip().splitlines()[-1])  # the logger may print before it
     assert data["steps"] == round(seconds / dt)
-    name = "C driver --set-inputs" if set_inputs else "C driver"
-    return Result(name, SET if set_inputs else NOT_SET, data["wall_s"], data["mean_cvode_steps"],
+    name = "C driver --replay" if replay is not None else ("C driver --set-inputs" if set_inputs else "C driver")
+    return Result(name, mode or (SET if set_inputs else NOT_SET), data["wall_s"], data["mean_cvode_steps"],
                   data["mean_cvode_rhs_evals"], _final(data["final"]))
 
 
 # -- report ------------------------------------------------------------------------
 
-def print_report(results, fmu_path, seconds, dt):
+CONSTANT = "fmpy loop, constant u"  # the bare loop the closed loop is judged against
+GOAL_CLOSED_LOOP = 2.5   # closed-loop episode / bare constant-input fmpy loop, same FMU and time
+GOAL_RHS = 8.0           # right-hand sides per control step in the closed loop
+GOAL_PLANT = 1.3         # FMUPlant.step(dt, u_k) / C driver replaying the same inputs
+
+
+def print_report(results, fmu_path, seconds, dt, episode_seconds):
     limit = {r.inputs: r.wall for r in results if r.method.startswith("C driver")}
-    print(f"{fmu_path.name}: {seconds:g} s simulated in {round(seconds / dt)} steps of {dt:g} s")
+    modes = list(dict.fromkeys(r.inputs for r in results))
+    print(f"{fmu_path.name}, steps of {dt:g} s: {seconds:g} s simulated with constant or toggled inputs, "
+          f"{episode_seconds:g} s in each episode mode")
     print(f"read after every step: {', '.join(OUTPUTS + STATS)}")
     print()
-    header = (f"{'inputs':<18}{'method':<23}{'wall [s]':>10}{'sim-s/wall-s':>14}{'ratio to C':>12}"
+    w_mode, w_method = 22, 26
+    header = (f"{'inputs':<{w_mode}}{'method':<{w_method}}{'wall [s]':>10}{'sim-s/wall-s':>14}{'ratio to C':>12}"
               f"{'CVODE steps':>13}{'RHS evals':>11}")
     print(header)
-    print(f"{'':<18}{'':<23}{'':>10}{'':>14}{'':>12}{'per doStep':>13}{'per doStep':>11}")
+    print(f"{'':<{w_mode}}{'':<{w_method}}{'':>10}{'':>14}{'':>12}{'per doStep':>13}{'per doStep':>11}")
     print("-" * len(header))
-    for mode in (NOT_SET, SET):
+    for mode in modes:
+        span = seconds if mode in (NOT_SET, SET) else episode_seconds
         for r in (r for r in results if r.inputs == mode):
-            print(f"{r.inputs:<18}{r.method:<23}{r.wall:>10.3f}{seconds / r.wall:>14.0f}"
+            print(f"{r.inputs:<{w_mode}}{r.method:<{w_method}}{r.wall:>10.3f}{span / r.wall:>14.0f}"
                   f"{r.wall / limit[mode]:>12.2f}{r.mean_steps:>13.2f}{r.mean_rhs:>11.2f}")
     print()
 
-    # the same solver work must give the same state; restarting CVODE every
-    # step changes the integration error (compared for information only)
+    # the same inputs must give the same state (the constant-input loop of an
+    # episode mode flies another trajectory and is left out)
     refs = {r.inputs: r for r in results if r.method.startswith("C driver")}
     print("final state, each method against the C driver of its input mode:")
     ok_all = True
     for r in results:
+        if r.method == CONSTANT:
+            continue
         ref = refs[r.inputs]
         dev = max(abs(r.final[n] - ref.final[n]) for n in CHECKED)
         ok = dev <= TOLERANCE
         ok_all &= ok
-        print(f"  {r.method:<23}({r.inputs:<17})  max |diff| of {'/'.join(CHECKED)} = {dev:.2e}  "
+        print(f"  {r.method:<{w_method}}({r.inputs:<{w_mode - 2}})  max |diff| of {'/'.join(CHECKED)} = {dev:.2e}  "
               f"{'ok' if ok else 'MISMATCH'}")
     print(f"same final state within {TOLERANCE:g}: {'yes' if ok_all else 'NO'}")
-    gap = max(abs(refs[SET].final[n] - refs[NOT_SET].final[n]) for n in CHECKED)
-    print(f"restarting CVODE every step moves the final state by {gap:.2e} (rtol 1e-6 integration error)")
+    print()
+    for mode in modes:
+        if mode in (NOT_SET, SET):
+            continue
+        by = {r.method: r for r in results if r.inputs == mode}
+        closed, bare = by["closed loop run_episode"], by[CONSTANT]
+        plant, driver = by["FMUPlant.step(dt, u_k)"], by["C driver --replay"]
+        ratio, rhs, share = closed.wall / bare.wall, closed.mean_rhs, plant.wall / driver.wall
+        print(f"{mode}: closed loop / bare constant-input fmpy loop = {ratio:.2f} (goal <= {GOAL_CLOSED_LOOP:g}); "
+              f"RHS per control step {rhs:.2f} (goal <= {GOAL_RHS:g}); "
+              f"FMUPlant replay / C replay = {share:.2f} (goal <= {GOAL_PLANT:g})")
     return ok_all
 
 
@@ -203,6 +300,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3000.0, help="simulated time [s] (default 3000)")
     parser.add_argument("--dt", type=float, default=0.025, help="communication step [s] (default 0.025)")
+    parser.add_argument("--episode-seconds", type=float, default=300.0,
+                        help="length of each recorded closed-loop episode [s] (default 300)")
     args = parser.parse_args(argv)
 
     fmu_path = build_fmu("bat")
@@ -222,11 +321,26 @@ def main(argv=None):
             run_driver(exe, md, unzip_dir, input_values, args.seconds, args.dt, set_inputs=True),
             run_plant(fmu_path, input_values, args.seconds, args.dt, set_inputs=True),
         ]
+        for scenario in EPISODES:
+            closed, rows, parameters, dt = run_closed_loop(fmu_path, scenario, args.episode_seconds)
+            mode = closed.inputs
+            replay = tmp / f"{scenario}_inputs.txt"
+            np.savetxt(replay, rows, fmt="%.17g")  # the driver reads them back exactly
+            span = len(rows) * dt
+            results += [
+                closed,
+                run_fmu2slave(md, unzip_dir, span, dt, parameters, label=CONSTANT, mode=mode),
+                run_plant_replay(fmu_path, parameters, rows, dt, mode),
+                run_driver(exe, md, unzip_dir, input_values, span, dt, set_inputs=False, replay=replay,
+                           parameters=parameters, mode=mode),
+            ]
     # in the table the C driver closes each input-mode block
     order = ["fmpy.simulate_fmu", "fmpy FMU2Slave loop", "FMUPlant.step(dt)", "C driver",
-             "FMUPlant.step(dt, u)", "C driver --set-inputs"]
-    results.sort(key=lambda r: order.index(r.method))
-    return 0 if print_report(results, fmu_path, args.seconds, args.dt) else 1
+             "FMUPlant.step(dt, u)", "C driver --set-inputs",
+             "closed loop run_episode", CONSTANT, "FMUPlant.step(dt, u_k)", "C driver --replay"]
+    modes = list(dict.fromkeys(r.inputs for r in results))
+    results.sort(key=lambda r: (modes.index(r.inputs), order.index(r.method)))
+    return 0 if print_report(results, fmu_path, args.seconds, args.dt, args.episode_seconds) else 1
 
 
 if __name__ == "__main__":

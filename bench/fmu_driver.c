@@ -11,7 +11,7 @@
  *   fmu_driver --lib BAT.so --model BAT --guid {...} --resources file:///...
  *              --seconds 3000 --dt 0.025
  *              --outputs 62,64,75 --stats 95,96
- *              --inputs 55=0,56=0,... [--set-inputs]
+ *              --inputs 55=0,56=0,... [--set-inputs] [--replay FILE] [--params 4=0.48,...]
  *
  *   --outputs  value references read after every step
  *   --stats    value references of the "CVODE steps" and "CVODE RHS evaluations
@@ -21,6 +21,10 @@
  *              every step follows a changed input (without it the inputs keep
  *              their start values
  *              and fmi2SetReal is never called)
+ *   --replay   a text file with one row of input values per step (in the order
+ *              of --inputs), written before every step instead (recorded from a
+ *              closed-loop episode by bench_fmu.py)
+ *   --params   value reference = value pairs set in initialization mode
  *
  * Prints one JSON object on stdout:
  *   {"wall_s": ..., "steps": ..., "time": ..., "mean_cvode_steps": ...,
@@ -123,7 +127,7 @@ static double now(void)
 int main(int argc, char **argv)
 {
     const char *lib_path = NULL, *model = "BAT", *guid = NULL, *resources = "";
-    const char *outputs = "", *stats = NULL, *inputs = "";
+    const char *outputs = "", *stats = NULL, *inputs = "", *replay = NULL, *params = "";
     double seconds = 3000.0, dt = 0.025;
     int set_inputs = 0;
 
@@ -141,6 +145,8 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--outputs")) outputs = v;
         else if (!strcmp(a, "--stats")) stats = v;
         else if (!strcmp(a, "--inputs")) inputs = v;
+        else if (!strcmp(a, "--replay")) replay = v;
+        else if (!strcmp(a, "--params")) params = v;
         else die("unknown option");
         i++;
     }
@@ -155,6 +161,21 @@ int main(int argc, char **argv)
         die("--stats expects exactly two value references");
     const int n_get = n_out + 2;
     const int n_in = parse_list(inputs, in_vr, in);
+    fmi2ValueReference par_vr[MAX_VARS];
+    fmi2Real par[MAX_VARS];
+    const int n_par = parse_list(params, par_vr, par);
+    const long n_steps = (long)(seconds / dt + 0.5);
+    fmi2Real *rows = NULL;
+    if (replay) {
+        FILE *f = fopen(replay, "r");
+        if (!f)
+            die("cannot open the --replay file");
+        rows = (fmi2Real *)malloc(sizeof(fmi2Real) * (size_t)(n_steps * n_in));
+        for (long i = 0; i < n_steps * n_in; i++)
+            if (fscanf(f, "%lf", &rows[i]) != 1)
+                die("the --replay file has fewer rows than steps");
+        fclose(f);
+    }
 
     void *lib = dlopen(lib_path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
@@ -179,13 +200,16 @@ int main(int argc, char **argv)
         die("fmi2Instantiate failed");
     CHECK(setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
     CHECK(enter_init(c));
+    if (n_par)
+        CHECK(set_real(c, par_vr, (size_t)n_par, par));
     CHECK(exit_init(c));
 
-    const long n_steps = (long)(seconds / dt + 0.5);
     double t = 0.0, sum_steps = 0.0, sum_rhs = 0.0;
     const double t0 = now();
     for (long k = 0; k < n_steps; k++) {
-        if (set_inputs) {
+        if (rows)
+            CHECK(set_real(c, in_vr, (size_t)n_in, rows + k * n_in));
+        else if (set_inputs) {
             /* a changed input is a discontinuity: the FMU restarts CVODE, as in a closed loop */
             in[0] += (k & 1) ? -1e-9 : 1e-9;
             CHECK(set_real(c, in_vr, (size_t)n_in, in));
@@ -205,6 +229,7 @@ int main(int argc, char **argv)
         printf("%s%.17g", i ? ", " : "", out[i]);
     printf("]}\n");
 
+    free(rows);
     terminate(c);
     free_instance(c);
     dlclose(lib);
