@@ -161,7 +161,10 @@ def cmd_adapt(args):
             [{"initial": scenario.typed_controller(s), "result": r.summary(),
               "optimum": scenario.typed_controller(r.controller)}
              for s, r in zip(starts, results)], indent=2) + "\n")
-    return 0 if all(r.ok for r in results) else 1
+    failed = [r for r in results if not r.ok]
+    if failed:
+        print(f"codesign adapt: {len(failed)} of {len(results)} starts failed: {failed[0].reason}", file=sys.stderr)
+    return 0 if not failed else 1
 
 
 def _adapt_task(item):
@@ -218,6 +221,10 @@ def cmd_sweep(args):
         out.mkdir(parents=True, exist_ok=True)
         write_csv(out / "sweep.csv", rows)
         (out / "sweep.md").write_text(text + "\n")
+    if failed == len(rows):
+        reason = next(r.reason for _, r in rows)
+        print(f"codesign sweep: all {len(rows)} episodes failed: {reason}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -273,6 +273,7 @@ def _surface_report(adapter, names):
 
 
 _PLANTS = {}
+_PLANT_FAILURES = {}  # key -> why this process could not start that plant
 
 
 def _plant_for(fmu_path, outputs, inputs, spec=None):
@@ -280,10 +281,16 @@ def _plant_for(fmu_path, outputs, inputs, spec=None):
     open it, instantiated once and reused with reset() by every later
     episode."""
     key = (str(fmu_path), tuple(inputs), tuple(outputs), spec)
+    if key in _PLANT_FAILURES:  # a second try in a half-initialised FMU (an embedded interpreter) would say worse
+        raise _PLANT_FAILURES[key]
     plant = _PLANTS.get(key)
     if plant is None:
         kwargs = spec.kwargs() if spec is not None else {}
-        plant = _PLANTS[key] = FMUPlant(fmu_path, inputs, outputs, instance_name="episode", **kwargs)
+        try:
+            plant = _PLANTS[key] = FMUPlant(fmu_path, inputs, outputs, instance_name="episode", **kwargs)
+        except (SimulationError, FMUError) as exc:
+            _PLANT_FAILURES[key] = exc
+            raise
     return plant
 
 

@@ -340,8 +340,9 @@ class FMUPlant:
 
     def _log_line(self, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
+        text = " | ".join(line.strip() for line in text.splitlines() if line.strip())  # one log line each
         cat = category.decode("utf-8", "replace") if category else ""
-        self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {cat}: {text}")
+        self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] " + (f"{cat}: {text}" if cat else text))
 
     def _instantiate(self, instance_name):
         extract_needed(self.path, self._unzip_dir, self.fmi_version)

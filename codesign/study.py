@@ -471,7 +471,8 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     out["best"] = best
     # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop)
     measured = best["confirm"]["J"] if confirm is not None and confirm.ok else best.get("objective")
-    warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"])),
+    scale = max((abs(r.J) for r in store.episodes() if r.ok), default=0.0)
+    warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"]), scale),
                 worse_than_nominal(scenario.sense, out.get("table16", ()))]
     if any(warnings):
         out["warnings"] = [w for w in warnings if w]  # the command line prints them
@@ -495,7 +496,7 @@ def worse_than_nominal(sense, table16) -> str:
             "a larger batch, or check the inner loop's settings")
 
 
-def worse_than_observed(sense, J, observed, design=None) -> str:
+def worse_than_observed(sense, J, observed, design=None, scale=0.0) -> str:
     """A warning when the perceived optimum's J is worse than the best
     observed episode's (``observed`` of :func:`best_observed`) at another
     design, else "".  ``design``: the perceived optimum, typed (at the same
@@ -504,7 +505,8 @@ def worse_than_observed(sense, J, observed, design=None) -> str:
     if J is None or observed is None or (design is not None and observed["design"] == design):
         return ""
     seen = observed["J"]
-    if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen)):
+    # ``scale``: the largest |J| of the study, so that two values of J at the noise floor do not differ
+    if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen), scale):
         return ""
     return (f"the perceived optimum's J = {J:.6g} is worse than J = {seen:.6g} observed at "
             + values_text(observed["design"], 5)

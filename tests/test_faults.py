@@ -539,3 +539,30 @@ def test_extraction_folders_of_killed_processes_are_removed_at_the_next_start(tm
     assert proc.returncode == 0, proc.stderr
     assert not left.exists() and alive.exists()  # a live process's folder is its own
     assert [p.name for p in tmp.iterdir() if p.name.startswith("codesign-fmu-")] == [alive.name]
+
+
+def test_an_fmu_message_over_several_lines_is_one_log_line_and_a_failed_start_is_remembered(tmp_path):
+    from codesign.episode import run_episode_on
+    from codesign.plant import FMUPlant
+
+    with FMUPlant(build("oscillator"), [], ["x"]) as plant:
+        plant._log_line(4, b"", b"Traceback:\n  ModuleNotFoundError: pint\n\n")
+        plant._log_line(3, b"logAll", b"one\ntwo")
+        assert list(plant.log)[-2:] == ["[fatal] Traceback: | ModuleNotFoundError: pint", "[error] logAll: one | two"]
+    broken = zipped_copy(build("oscillator"), tmp_path / "broken.fmu",
+                         lambda name, data: b"\x7fELF broken" if name and name.endswith(".so") else data)
+    scenario = load_scenario(None, assignments=[], text=STUDY.format(fmu=broken, duration=1.0))
+    first, second = (run_episode_on(broken, scenario.episode_config()) for _ in range(2))
+    assert first.status == second.status == "failed" and first.reason == second.reason
+    assert first.reason.startswith("the plant could not be started: ") and "\n" not in first.reason
+
+
+def test_a_sweep_whose_every_point_fails_exits_1_with_the_reason(scenario_path, tmp_path):
+    broken = zipped_copy(build("oscillator"), tmp_path / "broken.fmu",
+                         lambda name, data: b"\x7fELF broken" if name and name.endswith(".so") else data)
+    path = tmp_path / "broken.toml"
+    path.write_text(STUDY.format(fmu=broken, duration=1.0))
+    proc = cli("sweep", path, "--grid", "c=1,2", "--workers", "1", "-q")
+    last = proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 1 and last.startswith("codesign sweep: all 2 episodes failed: the plant could not be "
+                                                    "started: "), proc.stderr

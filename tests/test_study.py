@@ -14,23 +14,30 @@ import pytest
 from codesign.scenario import ScenarioError, load_scenario
 from codesign.store import EpisodeRecord, Store, StoreError
 
-from conftest import REPO
+from conftest import QUICK, REPO, run_cli, run_study
 
-QUICK = REPO / "scenarios" / "quick.toml"
-
-
-def run_cli(*args, timeout=900):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
+#: scenarios/quick.toml in episodes of 40 s (RGP-C adapts for 25 s and is frozen at t = 30 s for a 10 s
+#: evaluation window): the runs compared with each other (killed and resumed, on Dask) are this shape
+SHORT_QUICK = {"eval_seconds = 30.0": "eval_seconds = 10.0", "warmup = 10.0": "warmup = 5.0",
+               "duration = 600.0": "duration = 40.0"}
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
+def quick_run(quick_study):
     """The quick study, uninterrupted, on the process pool."""
-    out = tmp_path_factory.mktemp("quick") / "run"
-    proc = run_cli("run", QUICK, "--out", out, "--workers", 2)
-    assert proc.returncode == 0, proc.stderr
-    return out, json.loads((out / "result.json").read_text()), proc
+    return quick_study
+
+
+@pytest.fixture(scope="module")
+def short_quick(tmp_path_factory):
+    """(scenario path, the uninterrupted run on the process pool) of the shorter quick study."""
+    text = QUICK.read_text()
+    for old, new in SHORT_QUICK.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path_factory.mktemp("short") / "quick.toml"
+    path.write_text(text)
+    return path, run_study(path, path.parent / "run", "--workers", 2)
 
 
 def test_run_writes_result_json_with_design_objective_and_iteration_table(quick_run):
@@ -70,10 +77,11 @@ def test_a_second_run_into_the_same_directory_is_refused(quick_run):
     assert proc.returncode == 1 and "codesign resume" in proc.stderr
 
 
-def test_study_killed_during_a_batch_resumes_to_the_same_design(quick_run, tmp_path):
-    _, reference, _ = quick_run
+@pytest.mark.slow
+def test_study_killed_during_a_batch_resumes_to_the_same_design(short_quick, tmp_path):
+    scenario, (_, reference, _) = short_quick
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "codesign.cli", "run", str(QUICK), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "codesign.cli", "run", str(scenario), "--out", str(out),
                              "--workers", "2", "-q"], cwd=REPO, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
@@ -106,11 +114,12 @@ def test_study_killed_during_a_batch_resumes_to_the_same_design(quick_run, tmp_p
     assert result["episodes"]["episodes"] == reference["episodes"]["episodes"]
 
 
-def test_dask_local_cluster_gives_the_process_pool_results(quick_run, tmp_path):
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_process_pool_results(short_quick, tmp_path):
     pytest.importorskip("distributed")
-    _, reference, _ = quick_run
+    scenario, (_, reference, _) = short_quick
     out = tmp_path / "dask"
-    proc = run_cli("run", QUICK, "--out", out, "--dask", "local", "--workers", 2)
+    proc = run_cli("run", scenario, "--out", out, "--dask", "local", "--workers", 2)
     assert proc.returncode == 0, proc.stderr
     result = json.loads((out / "result.json").read_text())
     assert result["best"]["plant_si"] == reference["best"]["plant_si"]
@@ -118,6 +127,7 @@ def test_dask_local_cluster_gives_the_process_pool_results(quick_run, tmp_path):
     assert result["best"]["objective"] == pytest.approx(reference["best"]["objective"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_failed_episodes_are_stored_kept_out_of_the_model_and_stop_a_bad_study(tmp_path):
     # a roll set-point far beyond what the winches can hold, on a nearly neutral body: every episode diverges
     text = QUICK.read_text().replace("[controller]", "") + "\n[controller]\nphi_sp = 45.0\n"
@@ -279,3 +289,11 @@ def test_a_table16_row_that_beats_the_optimal_system_is_a_warning_naming_it():
     assert worse_than_nominal("max", table).startswith("the nominal plant, optimal controller (J = 1.5) beats")
     assert worse_than_nominal("min", [{"case": "optimal system", "J": 1.0}, {"case": "nominal system",
                                                                              "J": 1.0 + 1e-12}]) == ""
+
+
+def test_two_objectives_at_the_noise_floor_of_the_study_are_not_a_warning():
+    from codesign.study import worse_than_observed
+
+    observed = {"J": 1.29e-39, "design": {"c": 3.0}, "controller": {}, "iteration": 2}
+    assert worse_than_observed("min", 2.41e-36, observed, {"c": 2.9}) != ""  # relative to each other: differ
+    assert worse_than_observed("min", 2.41e-36, observed, {"c": 2.9}, scale=2.55e-6) == ""  # the study's scale
