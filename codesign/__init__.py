@@ -17,7 +17,8 @@ __version__ = "0.1.0"
 #: exported name -> the module that defines it
 _EXPORTS = {
     "load_scenario": "api", "run_episode": "api", "run_study": "api", "resume_study": "api", "open_run": "api",
-    "Episode": "api", "Run": "api",
+    "Episode": "api", "Run": "api", "ask_tell": "api", "AskTellStudy": "asktell", "AskedBatch": "asktell",
+    "Told": "asktell", "TellError": "asktell",
     "CodesignError": "errors", "ScenarioError": "errors", "FMUError": "errors", "SimulationError": "errors",
     "ToolchainError": "errors", "StoreError": "store", "StudyError": "study", "RunDirError": "rundir",
 }

@@ -32,10 +32,12 @@ from .scenario import Scenario
 from .scenario import load_scenario as read_scenario
 from .store import STORE_NAME, StoreError
 from .study import StudyError
+from .asktell import AskTellStudy, AskedBatch, TellError, Told, is_study_dir
 
 __all__ = ["load_scenario", "run_episode", "run_study", "resume_study", "open_run", "Episode", "Run",
            "CodesignError", "ScenarioError", "FMUError", "SimulationError", "ToolchainError", "StudyError",
-           "StoreError", "RunDirError", "assignments", "default_run_dir", "complete_study"]
+           "StoreError", "RunDirError", "ask_tell", "AskTellStudy", "AskedBatch", "Told", "TellError",
+           "assignments", "default_run_dir", "complete_study"]
 
 
 # -- scenarios ------------------------------------------------------------
@@ -255,6 +257,8 @@ def run_episode(scenario, /, *, duration=None, out=None, **values) -> Episode:
     summary = {**result.summary(), "scenario": scenario.source, "name": scenario.name, "mode": scenario.mode,
                "objective": scenario.objective, "window": list(scenario.window), "fmu": str(scenario.fmu_path()),
                "parameters": scenario.typed()}
+    if scenario.adapter is not None:  # the converged controller, typed: what a rig tells an ask/tell study
+        summary["controller"] = scenario.typed_controller(result.controller)
     rows = np.array(result.trace, dtype=float).reshape(len(result.trace), len(result.trace_names))
     episode = Episode(result.status, result.J, result.reason, result.failure_time, dict(result.means), window,
                       scenario.typed_controller(result.controller), result.convergence_time, result.optimum_variance,
@@ -539,6 +543,49 @@ def complete_study(open_store, workers=None, dask=None, progress=None) -> Run:
     finally:
         executor.close()
     return open_run(store.run_dir)
+
+
+def ask_tell(scenario, out=None, *, seed=None) -> AskTellStudy:
+    """A study driven by ask and tell, whose episodes run elsewhere (a rig;
+    ``codesign ask`` and ``codesign tell``, docs/lab.md).
+
+    Parameters
+    ----------
+    scenario : Scenario or str or os.PathLike
+        A scenario (or a file or bundled name) to start a study of, into
+        ``out``; or the run directory of a study started before (then
+        ``out`` and ``seed`` are not given).
+    out : str or os.PathLike, optional
+        The new study's run directory (it must not hold a study).
+    seed : int, optional
+        Replaces the scenario's ``outer.seed``.
+
+    Returns
+    -------
+    AskTellStudy
+        ``study.ask()`` writes RUN_DIR/batch-<k>.csv and returns it as an
+        :class:`AskedBatch` (``rows``, ``ids``, ``path``), or None once the
+        study has ended (``study.result`` is result.json);
+        ``study.tell(results)`` records measured results (a CSV path, or a
+        list of dicts ``{"id": ..., "J": ...}``) and returns a :class:`Told`.
+
+    Raises
+    ------
+    TellError
+        (from ``tell``) Rows that cannot be recorded, one line each in
+        ``lines``; nothing of them is stored.
+    StudyError, StoreError, ScenarioError
+        As :func:`run_study` and :func:`resume_study`.
+    """
+    if out is None and seed is None and isinstance(scenario, (str, pathlib.Path)) and is_study_dir(scenario):
+        return AskTellStudy(scenario)
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    if out is None:
+        raise ValueError("out: a new ask/tell study needs its run directory")
+    if seed is not None:
+        scenario = copy.deepcopy(scenario)
+    return AskTellStudy.start(scenario, out, seed=seed)
 
 
 def default_run_dir(scenario) -> pathlib.Path:

@@ -1,6 +1,6 @@
 """codesign: nested plant/controller co-design over FMUs.
 
-Commands: run, resume, episode, adapt, sweep, build-fmu, scenarios, inspect, export, report.
+Commands: run, resume, ask, tell, episode, adapt, rig, sweep, build-fmu, scenarios, inspect, export, report.
 """
 from __future__ import annotations
 
@@ -274,6 +274,72 @@ def _run_study(args, open_store):
     return 0
 
 
+def cmd_ask(args):
+    """The next batch of an ask/tell study (docs/lab.md); prints its path last."""
+    from .api import ask_tell
+    from .asktell import is_study_dir
+
+    if is_study_dir(args.target):
+        if args.out or args.seed is not None or args.set or args.mode or args.fmu:
+            print(f"codesign ask: {args.target} holds a study: its scenario is the one it started with "
+                  "(no --out, --seed, --set, --mode or --fmu)", file=sys.stderr)
+            return 2
+        study = ask_tell(args.target)
+    else:
+        if not args.out:
+            print(f"codesign ask: starting a study of {args.target} needs --out DIR (later: codesign ask DIR)",
+                  file=sys.stderr)
+            return 2
+        args.scenario = args.target
+        study = ask_tell(_scenario(args), out=args.out, seed=args.seed)
+    batch = study.ask()
+    if batch is None:
+        result = study.result
+        best = result.get("best")
+        if best:
+            print("best design: " + values_text({**best["plant"], **best["controller"]}, 5)
+                  + (f"; J = {best['objective']:.6g}" if best.get("objective") is not None else ""))
+        for warning in result.get("warnings", ()):
+            print(f"codesign ask: warning: {warning}", file=sys.stderr)
+        print(f"study finished ({result['status']}: {result['reason']}); result in {study.run_dir / 'result.json'}")
+        return 0
+    what = {"batch": f"iteration {batch.k}", "confirm": "the confirmation episode at the perceived optimum",
+            "compare": "the Table 16 comparison"}[batch.role]
+    print(f"{len(batch.rows)} episode{'s' if len(batch.rows) != 1 else ''} of {what}: run them and "
+          f"`codesign tell {study.run_dir} FILE.csv` (this file with a column J added)", file=sys.stderr)
+    print(batch.path)
+    return 0
+
+
+def cmd_tell(args):
+    """Records results measured on the rig; the study then walks on."""
+    from .api import ask_tell
+    from .study import iteration_line
+
+    from .asktell import TellError
+
+    study = ask_tell(args.run_dir)
+    try:
+        told = study.tell(args.file)
+    except TellError as exc:  # one line per problem; nothing of the file is stored
+        for line in exc.lines:
+            print(f"codesign tell: {line}", file=sys.stderr)
+        print(f"codesign tell: nothing of {args.file} was recorded; what was told before is kept", file=sys.stderr)
+        return 1
+    print(f"recorded {told.recorded} episode{'s' if told.recorded != 1 else ''} from {args.file}")
+    scenario = None
+    for row in told.iterations:
+        if scenario is None:
+            from .rundir import load_run
+            run = load_run(study.run_dir)
+            scenario = run.scenario
+            run.close()
+        print(iteration_line(scenario, row))
+    print("study finished: `codesign ask` prints the result" if told.finished
+          else f"next: codesign ask {study.run_dir}")
+    return 0
+
+
 def cmd_inspect(args):
     """What an FMU declares: version, kinds, platforms, capabilities, variables."""
     from .fmuinfo import format_fmu_info, read_fmu_info
@@ -367,6 +433,22 @@ def build_parser():
     p.add_argument("run_dir", help="the study's run directory")
     study_options(p)
     p.set_defaults(func=cmd_resume)
+
+    p = sub.add_parser("ask", help="the next batch of an ask/tell study as DIR/batch-<k>.csv (docs/lab.md)")
+    p.add_argument("target", metavar="SCENARIO|DIR", help="a scenario to start a study (with --out), or its run "
+                   "directory to go on")
+    p.add_argument("--mode", help="the case's mode (starting a study)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="as for run (starting a study)")
+    p.add_argument("--fmu", help="replace the scenario's FMU (starting a study)")
+    p.add_argument("--out", help="the new study's run directory")
+    p.add_argument("--seed", type=int, help="replace the scenario's outer.seed (starting a study)")
+    p.set_defaults(func=cmd_ask)
+
+    p = sub.add_parser("tell", help="record results measured for an asked batch (the CSV with a column J)")
+    p.add_argument("run_dir", help="the study's run directory")
+    p.add_argument("file", help="the asked CSV with J (and optionally status, reason, NAME*, optimum_variance, "
+                   "convergence_time) added")
+    p.set_defaults(func=cmd_tell)
 
     p = sub.add_parser("episode", help="one closed-loop episode; writes trace.csv and summary.json")
     scenario_options(p)

@@ -416,6 +416,27 @@ class Reader:
         d = self.draft
         d.case.set_mode(d.case_draft, self, where, mode)
 
+    def assign_inner(self, where, name, text):
+        """--set inner=off (fixed controller parameters: an ask/tell study's
+        Table 16 episodes) or --set inner.settings.KEY=VALUE (a value as in
+        TOML: an asked episode's adapter seed)."""
+        inner = self.draft.inner
+        if name == "inner":
+            if text != "off":
+                raise ScenarioError(self.source, where, f"{text!r}: expected off (fly the controller as set)")
+            self.draft.inner = None
+            return
+        key = name.removeprefix("inner.settings.")
+        if key == name or not key:
+            raise ScenarioError(self.source, where, "expected inner=off or inner.settings.NAME=VALUE")
+        if inner is None:
+            raise ScenarioError(self.source, where, "the scenario has no [inner] loop to set")
+        try:
+            inner.settings[key] = tomllib.loads(f"value = {text}")["value"]
+        except tomllib.TOMLDecodeError:
+            raise ScenarioError(self.source, where, f"{text!r} is not a TOML value (a number, true/false or "
+                                "a quoted string)") from None
+
     def assign(self, item):
         """A --set NAME=VALUE: a case, timing or plant name."""
         name, sep, text = item.partition("=")
@@ -423,6 +444,9 @@ class Reader:
         if not sep or not name:
             raise ScenarioError(self.source, f"--set {item}", "expected NAME=VALUE")
         where = f"--set {name}"
+        if name == "inner" or name.startswith("inner."):
+            self.assign_inner(where, name, text.strip())
+            return
         if text.strip().startswith("["):  # an array: a TOML list, nested for more dimensions
             try:
                 value = tomllib.loads(f"value = {text}")["value"]

@@ -38,9 +38,9 @@ from .scenario import Scenario
 from .specs import value_text, values_text
 from .store import EpisodeRecord, Store
 
-__all__ = ["worse_than_nominal", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
+__all__ = ["Study", "Stage", "worse_than_nominal", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
-           "format_result"]
+           "format_result", "iteration_line"]
 
 log = logging.getLogger(__name__)
 
@@ -192,76 +192,157 @@ def _episode_seed(seed, iteration, slot):
 
 # -- the study ------------------------------------------------------------
 
+@dataclass
+class Stage:
+    """The episodes a study needs next: its ``role`` ("batch", "confirm" or
+    "compare"), ``iteration`` (0-based; -1 after the last), the ``jobs`` not
+    yet finished, as (slot, point (SI), seed, EpisodeConfig), ``rerun``
+    ({slot: attempts made} of crashed ones being run again), and ``labels``
+    ({slot: Table 16 case} of a comparison)."""
+    role: str
+    iteration: int
+    jobs: list
+    rerun: dict
+    labels: dict
+
+
+class Study:
+    """The nested study as a state machine, written once for ``codesign
+    run`` and for ask/tell (codesign.asktell): :meth:`stages` walks the
+    study from its store -- proposing batches, telling the strategy the
+    stored episodes, refitting and reducing, then the confirmation and the
+    Table 16 comparison -- and yields a :class:`Stage` wherever episodes
+    are missing.  Whoever runs them stores them, then the walk goes on
+    (``codesign run`` runs them on an executor; ask hands them out and tell
+    stores what the rig measured).  When the walk ends, :meth:`conclude`
+    writes result.json.  A walk begun again on the same store replays the
+    stored episodes with the same random streams (resume)."""
+
+    def __init__(self, store: Store, scenario: Scenario, progress=None):
+        from .progress import Progress
+
+        self.store, self.scenario = store, scenario
+        self.progress = progress or Progress(enabled=False)
+        self.wall_start = time.perf_counter()
+        self.wall_before = store.meta("wall_seconds", 0.0)  # of earlier runs of this study (resume)
+        self.rows, self.status, self.reason, self.final = [], "done", "", {}
+        self.new_rows = []  # iteration rows not in the store before this walk
+        self.ended = False
+        self.progress.start(total=scenario.outer.iterations * scenario.outer.batch_size + _final_episodes(scenario),
+                            done=len(store.episodes()))
+
+    def stages(self):
+        """Walks the study; yields a Stage wherever episodes are missing (the
+        walk goes on once they are stored).  Sets ``ended`` at the end."""
+        scenario, store = self.scenario, self.store
+        outer = scenario.outer
+        strategy = outer_strategy(scenario)
+        rows, status, reason = self.rows, "done", ""
+        summary = None
+        for iteration in range(outer.iterations):
+            points = store.batch(iteration)
+            if points is None:
+                points = propose_batch(strategy, scenario, iteration)
+                if not points:
+                    reason = (f"iteration {iteration + 1}: every design left in the reduced space has run "
+                              "(outer.settings.repeat_designs = true runs them again)")
+                    status = "stopped" if iteration == 0 else "done"
+                    break
+                store.save_batch(iteration, points)
+            jobs = [(slot, p, seed, episode_config(scenario, p, seed)) for slot, p in enumerate(points)
+                    for seed in [_episode_seed(outer.seed, iteration, slot)]]
+            done = yield from self._episodes("batch", iteration, jobs)
+            results = [done[slot] for slot in range(len(points))]
+            ok, failed = tell_results(strategy, scenario, results)
+            if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
+                reasons = sorted({r.reason for r in failed})
+                at_start = all(r.summary.get("failure_time") == 0.0 for r in failed)
+                hint = ("every one before its first step: check the FMU on its own (`codesign episode`)" if at_start
+                        else "the design space or the controller is probably wrong for this plant")
+                status, reason = "stopped", (f"iteration {iteration + 1}: {len(failed)} of {len(results)} episodes "
+                                             f"failed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''}); "
+                                             + hint)
+                break
+            summary = update_strategy(strategy, scenario, iteration)
+            row = _iteration_row(scenario, iteration, summary, store, ok, failed)
+            stored = {s["iteration"]: s for s in store.iterations()}
+            if iteration + 1 in stored and stored[iteration + 1]["best_design"] != row["best_design"]:
+                log.warning("iteration %d replayed to a different design than stored", iteration + 1)
+            if iteration + 1 not in stored:
+                self.new_rows.append(row)
+            store.save_iteration(iteration + 1, row)
+            store.set_meta(wall_seconds=self.wall_before + time.perf_counter() - self.wall_start)
+            rows.append(row)
+            self.progress.iteration_done(row, iteration_line(scenario, row))
+            if summary.reduced_percent >= outer.stop_reduction:
+                reason = f"design space reduced by {summary.reduced_percent:.1f} % (stop_reduction {outer.stop_reduction:g} %)"
+                break
+            if outer.stop_flatness > 0 and summary.flatness_percent <= outer.stop_flatness:
+                reason = (f"response surface flat to {summary.flatness_percent:.2f} % over the reduced space "
+                          f"(stop_flatness {outer.stop_flatness:g} %)")
+                break
+        else:
+            reason = f"{outer.iterations} iterations"
+        self.status, self.reason = status, reason
+        if status == "done" and summary is not None:
+            self.final = yield from self._finish(summary)
+        self.ended = True
+
+    def _episodes(self, role, iteration, jobs, labels=None):
+        """{slot: final record} of ``jobs`` once all are stored; yields a
+        Stage of those still missing until then."""
+        while True:
+            done, rerun = finished_episodes(self.store, role, iteration)
+            missing = [job for job in jobs if job[0] not in done]
+            if not missing:
+                return done
+            yield Stage(role, iteration, missing, rerun, dict(labels or {}))
+
+    def _finish(self, summary):
+        """The confirmation episode at the perceived optimum and the Table 16
+        comparison with the nominal plant and controller."""
+        scenario = self.scenario
+        outer, space = scenario.outer, scenario.design
+        best = [summary.best_point[n] for n in space.names]
+        final = {"design": best}
+        if not outer.confirm:
+            return final
+        seed = _episode_seed(outer.seed, -1, 0)
+        confirm = (yield from self._episodes("confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))]))[0]
+        final["confirm"] = confirm
+        if not confirm.ok or not outer.compare:
+            return final
+        cases = comparison_cases(scenario, best, confirm.controller)
+        jobs = [(slot, point, None, episode_config(scenario, point, None, controller, adaptive=False))
+                for slot, (_, point, controller) in enumerate(cases)]
+        done = yield from self._episodes("compare", -1, jobs, {slot: label for slot, (label, _, _) in enumerate(cases)})
+        final["compare"] = [(label, point, controller, done[slot])
+                            for slot, (label, point, controller) in enumerate(cases)]
+        return final
+
+    def conclude(self) -> StudyResult:
+        """Writes result.json of a study whose walk has ended."""
+        store, scenario = self.store, self.scenario
+        wall = time.perf_counter() - self.wall_start
+        store.set_meta(wall_seconds=self.wall_before + wall)
+        result = _result(scenario, store, self.status, self.reason, self.rows, self.final, self.wall_before + wall,
+                         wall)
+        status, reason = result["status"], result["reason"]
+        store.check_same()  # the store is the truth: no result.json for episodes it no longer holds
+        path = write_result(store.run_dir, result)
+        store.set_meta(status=status, reason=reason)
+        self.progress.finish()
+        return StudyResult(status, reason, result, path)
+
+
 def run_study(store: Store, scenario: Scenario, executor, progress=None) -> StudyResult:
     """Runs (or continues) the study in ``store`` to its end and writes
     result.json.  ``progress``: a codesign.progress.Progress (or None)."""
-    from .progress import Progress
-
-    progress = progress or Progress(enabled=False)
-    outer = scenario.outer
-    strategy = outer_strategy(scenario)
-    episodes = _Episodes(scenario, store, executor, progress)
-    wall_start = time.perf_counter()
-    wall_before = store.meta("wall_seconds", 0.0)  # of earlier runs of this study (resume)
-    rows, status, reason = [], "done", ""
-    progress.start(total=outer.iterations * outer.batch_size + _final_episodes(scenario),
-                   done=len(store.episodes()))
-    summary = None
-    for iteration in range(outer.iterations):
-        points = store.batch(iteration)
-        if points is None:
-            points = propose_batch(strategy, scenario, iteration)
-            if not points:
-                reason = (f"iteration {iteration + 1}: every design left in the reduced space has run "
-                          "(outer.settings.repeat_designs = true runs them again)")
-                status = "stopped" if iteration == 0 else "done"
-                break
-            store.save_batch(iteration, points)
-        done, rerun = finished_episodes(store, "batch", iteration)
-        jobs = [(slot, p, seed, episode_config(scenario, p, seed)) for slot, p in enumerate(points)
-                if slot not in done for seed in [_episode_seed(outer.seed, iteration, slot)]]
-        done.update(episodes.run("batch", iteration, jobs, rerun))
-        results = [done[slot] for slot in range(len(points))]
-        ok, failed = tell_results(strategy, scenario, results)
-        if len(failed) > outer.max_failed_fraction * len(results) or not (ok or rows):
-            reasons = sorted({r.reason for r in failed})
-            at_start = all(r.summary.get("failure_time") == 0.0 for r in failed)
-            hint = ("every one before its first step: check the FMU on its own (`codesign episode`)" if at_start
-                    else "the design space or the controller is probably wrong for this plant")
-            status, reason = "stopped", (f"iteration {iteration + 1}: {len(failed)} of {len(results)} episodes "
-                                         f"failed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''}); "
-                                         + hint)
-            break
-        summary = update_strategy(strategy, scenario, iteration)
-        row = _iteration_row(scenario, iteration, summary, store, ok, failed)
-        stored = {s["iteration"]: s for s in store.iterations()}
-        if iteration + 1 in stored and stored[iteration + 1]["best_design"] != row["best_design"]:
-            log.warning("iteration %d replayed to a different design than stored", iteration + 1)
-        store.save_iteration(iteration + 1, row)
-        store.set_meta(wall_seconds=wall_before + time.perf_counter() - wall_start)
-        rows.append(row)
-        progress.iteration_done(row, _format_row(scenario, row))
-        if summary.reduced_percent >= outer.stop_reduction:
-            reason = f"design space reduced by {summary.reduced_percent:.1f} % (stop_reduction {outer.stop_reduction:g} %)"
-            break
-        if outer.stop_flatness > 0 and summary.flatness_percent <= outer.stop_flatness:
-            reason = (f"response surface flat to {summary.flatness_percent:.2f} % over the reduced space "
-                      f"(stop_flatness {outer.stop_flatness:g} %)")
-            break
-    else:
-        reason = f"{outer.iterations} iterations"
-    final = {}
-    if status == "done" and summary is not None:
-        final = _finish(scenario, store, episodes, strategy, summary, rows)
-    wall = time.perf_counter() - wall_start
-    store.set_meta(wall_seconds=wall_before + wall)
-    result = _result(scenario, store, status, reason, rows, final, wall_before + wall, wall)
-    status, reason = result["status"], result["reason"]
-    store.check_same()  # the store is the truth: no result.json for episodes it no longer holds
-    path = write_result(store.run_dir, result)
-    store.set_meta(status=status, reason=reason)
-    progress.finish()
-    return StudyResult(status, reason, result, path)
+    study = Study(store, scenario, progress)
+    episodes = _Episodes(scenario, store, executor, study.progress)
+    for stage in study.stages():
+        episodes.run(stage.role, stage.iteration, stage.jobs, stage.rerun)
+    return study.conclude()
 
 
 def outer_strategy(scenario):
@@ -340,41 +421,12 @@ def _iteration_row(scenario, iteration, summary, store, ok, failed):
             "episodes_ok": len(ok), "episodes_failed": len(failed), "model": summary.model}
 
 
-def _format_row(scenario, row):
+def iteration_line(scenario, row) -> str:
+    """An iteration's row as the line `codesign run` prints."""
     design, controller = values_text(row["best_design"]), values_text(row["controller"])
     return (f"iteration {row['iteration']}: best {design}" + (f"; {controller}" if controller else "")
             + f"; J^ = {row['predicted_J']:.5g} +- {row['predicted_sd']:.2g}; "
             f"reduction {row['reduced_percent']:.1f} %; {row['episodes_ok']} ok, {row['episodes_failed']} failed")
-
-
-def _finish(scenario, store, episodes, strategy, summary, rows):
-    """The confirmation episode at the perceived optimum and the Table 16
-    comparison with the nominal plant and controller."""
-    outer, space = scenario.outer, scenario.design
-    best = [summary.best_point[n] for n in space.names]
-    final = {"design": best}
-    if not outer.confirm:
-        return final
-    stored, rerun = {}, {}
-    for role in ("confirm", "compare"):
-        done, again = finished_episodes(store, role, -1)
-        stored.update({(role, s): r for s, r in done.items()})
-        rerun[role] = again
-    seed = _episode_seed(outer.seed, -1, 0)
-    if ("confirm", 0) not in stored:
-        stored.update({("confirm", s): r for s, r in episodes.run(
-            "confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))], rerun["confirm"]).items()})
-    confirm = stored[("confirm", 0)]
-    final["confirm"] = confirm
-    if not confirm.ok or not outer.compare:
-        return final
-    cases = comparison_cases(scenario, best, confirm.controller)
-    jobs = [(slot, point, None, episode_config(scenario, point, None, controller, adaptive=False))
-            for slot, (_, point, controller) in enumerate(cases) if ("compare", slot) not in stored]
-    stored.update({("compare", s): r for s, r in episodes.run("compare", -1, jobs, rerun["compare"]).items()})
-    final["compare"] = [(label, point, controller, stored[("compare", slot)])
-                        for slot, (label, point, controller) in enumerate(cases)]
-    return final
 
 
 def comparison_cases(scenario, best, adapted) -> list:
