@@ -111,6 +111,8 @@ def cmd_adapt(args):
             if not spec.lower[i] <= initial[name] <= spec.upper[i]:
                 raise ScenarioError("--start", name, "initial value outside the adapted bounds")
         starts.append(initial)
+    if args.live is not None:
+        return _adapt_live(args, scenario, starts)
     items = []
     for initial in starts:
         config = scenario.episode_config()
@@ -124,6 +126,38 @@ def cmd_adapt(args):
             results[i] = episode_outcome(result)
     finally:
         executor.close()
+    return _adapt_report(args, scenario, starts, results)
+
+
+def _adapt_live(args, scenario, starts):
+    """The inner loop against a rig's live signal (codesign.live, docs/lab.md)."""
+    import time
+
+    from .live import LiveAdapter, serve
+
+    if len(starts) > 1:
+        print("codesign adapt: --live runs one episode: give at most one --start", file=sys.stderr)
+        return 2
+    session = LiveAdapter(scenario, starts[0])
+    wall = time.perf_counter()
+    serve(session, args.live, wait=args.wait, say=lambda text: print(f"codesign adapt: {text}", file=sys.stderr,
+                                                                      flush=True))
+    result = session.result(time.perf_counter() - wall)
+    if session.missing or session.ignored:
+        print(f"codesign adapt: {session.samples} samples, {session.missing} missing, {session.ignored} ignored",
+              file=sys.stderr)
+    costs = sorted(session.wall_update)
+    if costs:
+        print(f"codesign adapt: an update took {1e3 * costs[len(costs) // 2]:.3f} ms (median), "
+              f"{1e3 * costs[int(0.99 * (len(costs) - 1))]:.3f} ms (99th percentile) of the "
+              f"{1e3 * scenario.dt:g} ms sample period", file=sys.stderr)
+    if args.live == "-":  # stdout is the protocol: the table goes to stderr
+        return _adapt_report(args, scenario, starts, [result], stream=sys.stderr)
+    return _adapt_report(args, scenario, starts, [result])
+
+
+def _adapt_report(args, scenario, starts, results, stream=None):
+    spec = scenario.adapter
     names = list(spec.names)
     units = [scenario.controller_unit(n) for n in names]
     head = ([f"{n}_0 ({u})" for n, u in zip(names, units)] + [f"{n}* ({u})" for n, u in zip(names, units)]
@@ -148,7 +182,7 @@ def cmd_adapt(args):
                                                     flat]) + " |")
     text = (f"{scenario.name}: {spec.kind} adaptation of {', '.join(names)} ({scenario.mode}, {scenario.objective}), "
             f"evaluation window {spec.eval_seconds:g} s after convergence\n\n" + "\n".join(lines))
-    print(text)
+    print(text, file=stream or sys.stdout)
     if args.out:
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -165,6 +199,28 @@ def _adapt_task(item):
 
     fmu, config = item
     return run_episode_on(fmu, config)
+
+
+def cmd_rig(args):
+    """A rig simulator speaking the live protocol (codesign.rig)."""
+    from .rig import fly
+
+    if args.duration is not None:
+        args.set = [*(args.set or ()), f"duration={args.duration}"]
+    scenario = _scenario(args)
+    result = fly(scenario, args.connect, speed=args.speed, wait=args.wait,
+                 say=lambda text: print(f"codesign rig: {text}", file=sys.stderr, flush=True))
+    out = sys.stderr if args.connect == "-" else sys.stdout
+    controller = values_text(scenario.typed_controller(result.controller), 5)
+    tc = "" if result.t_c is None else f", t_c = {result.t_c:.1f} s"
+    again = f", {result.reconnections} reconnection(s)" if result.reconnections else ""
+    print(f"{scenario.name}: {result.simulated_seconds:g} s flown in {result.wall_seconds:.1f} s wall "
+          f"({result.simulated_seconds / max(result.wall_seconds, 1e-9):.1f}x real time){again}; {result.state}{tc}; "
+          f"{controller}" + (f"; J = {result.J:.6g}" if result.J is not None else ""), file=out)
+    if result.status != "ok":
+        print(f"codesign rig: episode {result.status}: {result.reason}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_sweep(args):
@@ -461,7 +517,19 @@ def build_parser():
                    help="initial controller parameters of one run (repeat for more runs)")
     p.add_argument("--workers", type=worker_count, default=0, help="processes (default: all cores; 1 = serial)")
     p.add_argument("--out", help="folder for adapt.md and adapt.json")
+    p.add_argument("--live", metavar="ADDRESS", help="run against a rig's live signal instead: listen on HOST:PORT "
+                   "(port 0 picks one), or - for stdin/stdout (docs/lab.md)")
+    p.add_argument("--wait", type=float, default=60.0, help="with --live: seconds to wait for a dropped rig to "
+                   "connect again (default 60)")
     p.set_defaults(func=cmd_adapt)
+
+    p = sub.add_parser("rig", help="a rig simulator: flies the scenario's FMU for `adapt --live` (docs/lab.md)")
+    scenario_options(p)
+    p.add_argument("--connect", required=True, metavar="ADDRESS", help="the adapter's HOST:PORT, or - for "
+                   "stdin/stdout")
+    p.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    p.add_argument("--wait", type=float, default=60.0, help="seconds to keep trying to connect (default 60)")
+    p.set_defaults(func=cmd_rig)
 
     p = sub.add_parser("sweep", help="brute-force grid of episodes (one per point)")
     scenario_options(p)

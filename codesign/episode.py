@@ -24,7 +24,8 @@ from .modeldesc import describe_fmu
 from .plant import FMUPlant
 from .specs import EpisodeConfig
 
-__all__ = ["EpisodeResult", "make_objective", "episode_outcome", "run_episode", "run_episode_on"]
+__all__ = ["EpisodeResult", "Adaptation", "make_objective", "episode_outcome", "run_episode", "run_episode_on",
+           "surface_report", "available_outputs"]
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +101,7 @@ def run_episode_on(fmu_path, config: EpisodeConfig, wrap_adapter=None) -> Episod
     adapter -> adapter, to watch the inner loop (figures record it)."""
     case = case_of(config.control)
     spec = config.plant_spec
-    outputs = case.plant_outputs(config, lambda names: _available(fmu_path, names, spec))
+    outputs = case.plant_outputs(config, lambda names: available_outputs(fmu_path, names, spec))
     try:
         plant = _plant_for(fmu_path, outputs, case.plant_inputs(config.control), spec)
     except (SimulationError, FMUError) as exc:  # the FMU cannot be loaded or instantiated here: the plant's failure
@@ -128,7 +129,7 @@ def run_episode(plant, config: EpisodeConfig, wrap_adapter=None) -> EpisodeResul
     controller, control, objective, index_of = parts.controller, parts.control, parts.objective, parts.index_of
     dt = config.dt
     n_steps = int(round(config.duration / dt))
-    inner = (_Adaptation(config, objective.sense, controller, parts.output_index, wrap_adapter)
+    inner = (Adaptation(config, objective.sense, controller, parts.output_index, wrap_adapter)
              if config.adapter else None)
     adapted = inner.names if inner else ()
     win_start, win_end = config.window_bounds() if inner is None else (math.inf, math.inf)
@@ -199,7 +200,7 @@ def run_episode(plant, config: EpisodeConfig, wrap_adapter=None) -> EpisodeResul
     return EpisodeResult.succeeded(J, t_final, wall, means=means, trace_names=trace_names, trace=trace, **extra)
 
 
-class _Adaptation:
+class Adaptation:
     """The inner loop's part of an episode, for both loops: from the end of
     the warm-up the adapter moves the controller's parameters (``propose``,
     then ``observe`` with the step's outputs and index) until it converges
@@ -249,7 +250,7 @@ class _Adaptation:
                     convergence_time=self.t_c if self.converged else None,
                     optimum_variance=float(self.adapter.optimum_variance()),
                     reduced_fraction=None if mask is None else float(mask.mean()),
-                    adapter_report=_surface_report(self.adapter, self.names))
+                    adapter_report=surface_report(self.adapter, self.names))
 
 
 def _set_adapted(controller, names, values):
@@ -259,7 +260,7 @@ def _set_adapted(controller, names, values):
     return values
 
 
-def _surface_report(adapter, names):
+def surface_report(adapter, names):
     """Bounds of the reduced space and the flatness (eq 84) of the adapter's
     response surface over it and over the full space, where it has them."""
     report = {"guard_events": adapter.guard_events} if hasattr(adapter, "guard_events") else {}
@@ -287,7 +288,7 @@ def _plant_for(fmu_path, outputs, inputs, spec=None):
     return plant
 
 
-def _available(fmu_path, names, spec):
+def available_outputs(fmu_path, names, spec):
     """The names the FMU can output (a vendor FMU may lack some optional
     outputs, such as a trace's)."""
     desc = describe_fmu(fmu_path)
