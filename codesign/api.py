@@ -577,7 +577,8 @@ def ask_tell(scenario, out=None, *, seed=None) -> AskTellStudy:
     StudyError, StoreError, ScenarioError
         As :func:`run_study` and :func:`resume_study`.
     """
-    if out is None and seed is None and isinstance(scenario, (str, pathlib.Path)) and is_study_dir(scenario):
+    if out is None and seed is None and isinstance(scenario, (str, pathlib.Path)) and (
+            is_study_dir(scenario) or pathlib.Path(scenario).is_dir()):  # a directory: a study's (or none)
         return AskTellStudy(scenario)
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)

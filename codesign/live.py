@@ -142,7 +142,7 @@ class LiveAdapter:
         self.inner = Adaptation(config, parts.objective.sense, parts.controller, parts.output_index)
         self.names = self.inner.names
         self.dt = config.dt
-        self.last_t = None
+        self.last_t = self.step_start = None
         self.window = None
         self.j_sum, self.n_window = 0.0, 0
         self.samples = self.ignored = self.missing = 0
@@ -192,7 +192,7 @@ class LiveAdapter:
                 self.missing += steps - 1
                 note = f"{steps - 1} sample(s) missing before t = {s.t:g} s"
             j = s.j if s.j is not None else self.parts.index_of(s.y, self.parts.control(s.y, self.last_t), s.t)
-            if inner.t_c is None and inner.adapting(self.last_t):
+            if inner.t_c is None and inner.adapting(self.step_start):
                 start_end = inner.observe(s.t, s.y, j)
                 if inner.t_c is not None:
                     self.window = start_end
@@ -203,9 +203,11 @@ class LiveAdapter:
                 self.done = True
                 self.J = (self.j_sum * self.dt if self.objective.integral else self.j_sum / max(self.n_window, 1))
         self.last_t = s.t
+        # the next step starts at the sample's time on the step grid (k dt, as an in-process episode's steps)
+        self.step_start = round(s.t / self.dt) * self.dt
         self.samples += 1
-        if inner.t_c is None and inner.adapting(s.t):
-            inner.propose(s.t)
+        if inner.t_c is None and inner.adapting(self.step_start):
+            inner.propose(self.step_start)
         self.wall_update.append(time.perf_counter() - start)
         reply = self.state()
         if note:
@@ -218,7 +220,7 @@ class LiveAdapter:
             state = "done"
         elif inner.t_c is not None:
             state = "converged" if inner.converged else "frozen"
-        elif self.last_t is None or not inner.adapting(self.last_t):
+        elif self.last_t is None or not inner.adapting(self.step_start):
             state = "warmup"
         else:
             state = "exploring"
@@ -276,11 +278,11 @@ def serve(session: LiveAdapter, address, wait=60.0, say=None):
         while True:
             ready, _, _ = select.select([listener], [], [], None if first else wait)
             if not ready:
-                raise LiveError(f"the rig's connection dropped at t = {session.last_t:g} s and it did not connect "
-                                f"again within {wait:g} s")
+                when = "before its first sample" if session.last_t is None else f"at t = {session.last_t:g} s"
+                raise LiveError(f"the rig's connection dropped {when} and it did not connect again within {wait:g} s")
             sock, peer = listener.accept()
             connection = Connection.of_socket(sock, f"{peer[0]}:{peer[1]}")
-            say(f"rig connected from {connection.name}" + ("" if first else f" again (at t = {session.last_t:g} s)"))
+            say(f"rig connected from {connection.name}" + ("" if first else f" again (at t = {session.last_t} s)"))
             first = False
             try:
                 if _converse(session, connection):

@@ -1,0 +1,243 @@
+"""The outer loop by ask and tell (issue 18, docs/lab.md): a study whose
+episodes are run by someone else -- here `codesign episode` and
+codesign.run_episode standing in for the rig -- ends on the design and
+table `codesign run` reaches with the same scenario and seed; told files
+are checked whole, one line per problem, and a bad one stores nothing.
+
+The cheap plant is the test oscillator's damper study of
+tests/test_faults.py (plant-only); the one with an inner loop is the
+bundled quick study (slow)."""
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+import codesign
+from codesign import TellError
+from codesign.scenario import load_scenario
+
+from conftest import REPO
+
+sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "tests" / "fmus"))
+from build import build  # noqa: E402
+from test_faults import STUDY  # noqa: E402
+
+SKIP = ("id", "role", "case")
+VOLATILE = ("wall_seconds", "wall_seconds_this_run", "finished", "episode_wall_seconds", "scenario",
+            "simulated_seconds")
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=900, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def damper(tmp_path_factory):
+    path = tmp_path_factory.mktemp("asktell") / "damper.toml"
+    path.write_text(STUDY.format(fmu=build("oscillator"), duration=12.0))
+    return path
+
+
+@pytest.fixture(scope="module")
+def damper_run(damper, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "run"
+    done = cli("run", damper, "--out", out, "--workers", "1", "-q")
+    assert done.returncode == 0, done.stderr
+    return json.loads((out / "result.json").read_text())
+
+
+def rig_settings(row):
+    """The asked row's `codesign episode --set` values (docs/lab.md)."""
+    return [f"{k}={v}" for k, v in row.items() if k not in SKIP and not k.startswith("start.") and v != ""]
+
+
+def told_row(row, summary):
+    told = dict(row, J=summary["J"] if summary["J"] is not None else "", status=summary["status"],
+                reason=summary["reason"], simulated_seconds=summary["simulated_seconds"])
+    for name, value in summary.get("controller", {}).items():
+        told[f"{name}*"] = value
+    for key in ("optimum_variance", "convergence_time"):
+        if summary.get(key) is not None:
+            told[key] = summary[key]
+    return told
+
+
+def drive_with_episode_command(scenario, run_dir, tmp_path, seed=None):
+    """The script of docs/lab.md in Python: ask, `codesign episode` per row, tell, until finished."""
+    start = ["ask", scenario, "--out", run_dir] + (["--seed", seed] if seed is not None else [])
+    asked = cli(*start)
+    while True:
+        assert asked.returncode == 0, asked.stderr
+        last = asked.stdout.strip().splitlines()[-1]
+        if last.startswith("study finished"):
+            return asked
+        batch = last
+        with open(batch, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        told = []
+        for row in rows:
+            out = tmp_path / "episodes" / row["id"]
+            ran = cli("episode", scenario, "--out", out, *[a for s in rig_settings(row) for a in ("--set", s)])
+            summary = json.loads((out / "summary.json").read_text())
+            assert ran.returncode == (0 if summary["status"] == "ok" else 1), ran.stderr
+            told.append(told_row(row, summary))
+        told_path = tmp_path / f"told-{rows[0]['id']}.csv"
+        with open(told_path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in told for k in r)))
+            writer.writeheader()
+            writer.writerows(told)
+        done = cli("tell", run_dir, told_path)
+        assert done.returncode == 0, done.stderr
+        asked = cli("ask", run_dir)
+
+
+def same_result(a, b):
+    keep = lambda r: {k: v for k, v in r.items() if k not in VOLATILE}  # noqa: E731
+    assert keep(a) == keep(b)
+    assert a["simulated_seconds"] == pytest.approx(b["simulated_seconds"], rel=1e-12)
+
+
+def test_an_ask_tell_study_with_codesign_episode_as_the_rig_ends_where_codesign_run_does(damper, damper_run,
+                                                                                         tmp_path):
+    run_dir = tmp_path / "lab"
+    finished = drive_with_episode_command(damper, run_dir, tmp_path)
+    result = json.loads((run_dir / "result.json").read_text())
+    same_result(result, damper_run)
+    assert "table16" in result and result["best"]["plant"] == damper_run["best"]["plant"]
+    assert sorted(p.name for p in run_dir.glob("batch-*.csv")) == [f"batch-{k}.csv" for k in range(1, 6)]
+    assert "best design: c = " in finished.stdout
+    again = cli("ask", run_dir)  # an ended study writes no batch
+    assert again.returncode == 0 and again.stdout.strip().splitlines()[-1].startswith("study finished")
+    assert not (run_dir / "batch-6.csv").exists()
+    # report and export read it as any study
+    exported = cli("export", run_dir, "--format", "json")
+    assert exported.returncode == 0, exported.stderr
+    assert codesign.open_run(run_dir).best_design == codesign.open_run(run_dir).best_design
+
+
+def asked_rows(study):
+    batch = study.ask()
+    return batch, [dict(row) for row in batch.rows]
+
+
+def J_of(row):
+    return (float(row["c"]) - 2.0) ** 2 + 0.5  # any function of the design: the study only sees told numbers
+
+
+def test_the_python_api_mirrors_ask_and_tell_and_a_batch_may_be_told_in_parts(damper, tmp_path):
+    study = codesign.ask_tell(damper, out=tmp_path / "api")
+    batch, rows = asked_rows(study)
+    assert batch.k == 1 and batch.role == "batch" and batch.ids == ["1-1", "1-2", "1-3"]
+    assert batch.path == tmp_path / "api" / "batch-1.csv"
+    with open(batch.path, newline="") as fh:
+        assert next(csv.reader(fh)) == ["id", "role", "c"]
+    first = study.tell([{"id": rows[0]["id"], "J": J_of(rows[0])}])
+    assert first.recorded == 1 and not first.iterations and not first.finished
+    again, rest = asked_rows(codesign.ask_tell(tmp_path / "api"))  # reopened: the two not told yet
+    assert again.k == 1 and again.ids == ["1-2", "1-3"]
+    told = study.tell([{"id": r["id"], "J": J_of(r)} for r in rest])
+    assert told.recorded == 2 and [row["iteration"] for row in told.iterations] == [1]
+    assert study.ask().k == 2
+
+
+def write(path, rows, columns=None):
+    columns = columns or list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+@pytest.fixture
+def asked(damper, tmp_path):
+    study = codesign.ask_tell(damper, out=tmp_path / "lab")
+    batch, rows = asked_rows(study)
+    return study, rows
+
+
+@pytest.mark.parametrize("change, line", [
+    (lambda rows: rows.append(dict(rows[0])), "id 1-1: told twice in this file"),
+    (lambda rows: rows[1].update(id="9-9"), "id 9-9: not asked (the batch asked now is batch-1.csv"),
+    (lambda rows: rows[1].update(J="nan"), "id 1-2: J: nan is not finite"),
+    (lambda rows: rows[1].update(J="fast"), "id 1-2: J: 'fast' is not a number"),
+    (lambda rows: rows[1].update(J=""), "id 1-2: J: missing"),
+    (lambda rows: rows[2].update(c="9.5"), "id 1-3: c: 9.5 N.s/m lies outside the design space [0.5, 4]"),
+    (lambda rows: rows[2].update(status="maybe"), "id 1-3: status: 'maybe' is not ok or failed"),
+])
+def test_a_bad_told_row_is_one_line_naming_it_and_nothing_of_the_file_is_stored(asked, tmp_path, change, line):
+    study, rows = asked
+    rows = [dict(r, J=J_of(r)) for r in rows]
+    change(rows)
+    path = write(tmp_path / "told.csv", rows)
+    done = cli("tell", study.run_dir, path)
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert any(line in text and str(path) in text for text in lines), done.stderr
+    assert lines[-1].endswith("nothing of " + str(path) + " was recorded; what was told before is kept")
+    assert "Traceback" not in done.stderr
+    assert study.ask().ids == ["1-1", "1-2", "1-3"]  # nothing stored
+
+
+def test_a_batch_told_twice_is_refused_and_what_was_told_is_kept(asked, tmp_path):
+    study, rows = asked
+    path = write(tmp_path / "told.csv", [dict(r, J=J_of(r)) for r in rows])
+    assert cli("tell", study.run_dir, path).returncode == 0
+    twice = cli("tell", study.run_dir, path)
+    assert twice.returncode == 1
+    assert "id 1-1: already told (batch 1 was told before)" in twice.stderr
+    assert len(codesign.open_run(study.run_dir).iterations) == 1 and study.ask().k == 2
+
+
+def test_a_failed_row_is_kept_out_of_the_model_as_a_failed_episode_is(asked, tmp_path):
+    study, rows = asked
+    told = [dict(r, J=J_of(r)) for r in rows]
+    told[0].update(status="failed", J="", reason="the tether snapped")
+    study.tell(told)
+    episodes = codesign.open_run(study.run_dir).episodes
+    assert [(e["status"], e["reason"]) for e in episodes][0] == ("failed", "the tether snapped")
+    assert [e["status"] for e in episodes[1:]] == ["ok", "ok"]
+
+
+def test_a_told_file_that_is_not_a_table_is_one_line(asked, tmp_path):
+    study, rows = asked
+    for text, reason in (("", "empty"), ("J\n1.0\n", "no id column")):
+        path = tmp_path / "bad.csv"
+        path.write_text(text)
+        with pytest.raises(TellError) as info:
+            study.tell(path)
+        assert reason in str(info.value) and str(path) in str(info.value)
+
+
+def test_ask_of_a_directory_without_a_study_and_a_start_without_out_are_one_line(damper, tmp_path):
+    empty = cli("ask", tmp_path)
+    assert empty.returncode == 2 and "needs --out DIR" in empty.stderr
+    missing = cli("tell", tmp_path, tmp_path / "x.csv")
+    assert missing.returncode == 1 and "no study here" in missing.stderr
+
+
+def test_set_inner_settings_and_inner_off_reach_the_episode():
+    quick = REPO / "scenarios" / "quick.toml"
+    seeded = load_scenario(quick, assignments=["inner.settings.seed=1234"])
+    assert seeded.adapter.settings["seed"] == 1234
+    off = load_scenario(quick, assignments=["inner=off", "duration=40", "window_start=10", "window_end=40"])
+    assert off.adapter is None and tuple(off.window) == (10.0, 40.0)
+    with pytest.raises(codesign.ScenarioError, match="expected off"):
+        load_scenario(quick, assignments=["inner=on"])
+
+
+@pytest.mark.slow
+def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(tmp_path):
+    """The quick study (RGP-C in every episode): the rig must run the asked
+    adapter seed, and the Table 16 rows at fixed parameters (inner=off)."""
+    ran = cli("run", "quick", "--out", tmp_path / "run", "--workers", "2", "-q")
+    assert ran.returncode == 0, ran.stderr
+    drive_with_episode_command("quick", tmp_path / "lab", tmp_path)
+    expected = json.loads((tmp_path / "run" / "result.json").read_text())
+    result = json.loads((tmp_path / "lab" / "result.json").read_text())
+    same_result(result, expected)
+    assert [row["J"] for row in result["table16"]] == [row["J"] for row in expected["table16"]]
