@@ -226,7 +226,7 @@ def write_rows(path, rows):
     columns = list(dict.fromkeys(key for row in rows for key in row))
     tmp = path.with_suffix(".csv.tmp")
     with open(tmp, "w", newline="") as fh:
-        writer = csv.writer(fh)
+        writer = csv.writer(fh, lineterminator="\n")  # plain lines, for shell tools as well
         writer.writerow(columns)
         for row in rows:
             writer.writerow([cell(row[c]) if c in row else "" for c in columns])
@@ -259,7 +259,7 @@ def read_told(results, source=None):
 
 
 def parse_csv(source, text):
-    reader = csv.reader(io.StringIO(text))
+    reader = csv.reader(io.StringIO(text, newline=None))  # \n, \r\n or \r line ends
     try:
         lines = list(reader)
     except csv.Error as exc:

@@ -25,7 +25,7 @@ DT = 0.05
 #: the documented surface (docs/python_api.md)
 SURFACE = {"__version__", "load_scenario", "run_episode", "run_study", "resume_study", "open_run", "Episode", "Run",
            "CodesignError", "ScenarioError", "FMUError", "SimulationError", "ToolchainError", "StudyError",
-           "StoreError", "RunDirError"}
+           "StoreError", "RunDirError", "ask_tell", "AskTellStudy", "AskedBatch", "Told", "TellError"}
 
 
 def damper(fmu, objective="integral(x**2)", study=True):
