@@ -150,8 +150,9 @@ def test_adapt_live_over_a_pipe_with_the_rig_as_its_other_end(in_process):
               stdout=adapt.stdin, stderr=subprocess.PIPE)
     adapt.stdin.close()
     adapt.stdout.close()
-    _, rig_err = rig.communicate(timeout=600)
-    _, adapt_err = adapt.communicate(timeout=60)
+    rig_err, adapt_err = rig.stderr.read(), adapt.stderr.read()  # the pipes' ends belong to the two processes
+    rig.wait(600)
+    adapt.wait(60)
     assert rig.returncode == 0 and adapt.returncode == 0, rig_err + adapt_err
     assert f"J = {in_process.J:.6g}" in rig_err and f"{in_process.J:.5g}" in adapt_err
 
