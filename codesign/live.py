@@ -9,7 +9,8 @@ first at t = 0 before any step::
 
 ``y`` holds the scenario's mapped outputs (SI, as the FMU names them),
 ``j`` the instantaneous index J_inst (optional: without it the adapter
-computes it from ``y`` with the scenario's index).  The adapter answers
+computes it from ``y``, and ``u``, the inputs applied, if sent, with the
+scenario's index).  The adapter answers
 every sample with the controller parameters to apply for the next step
 and its state::
 
@@ -121,6 +122,7 @@ class Sample:
     t: float
     y: list
     j: float | None
+    u: list | None = None  # the plant inputs the rig applied over the step, when it sends them
 
 
 class LiveAdapter:
@@ -171,7 +173,13 @@ class LiveAdapter:
         j = message.get("j")
         if j is not None and (isinstance(j, bool) or not isinstance(j, (int, float)) or not math.isfinite(j)):
             raise LiveError(f"j: expected a finite number, got {j!r}")
-        return Sample(float(t), values, None if j is None else float(j))
+        u = message.get("u")
+        if u is not None:
+            names = self.parts.input_names
+            if not isinstance(u, dict) or any(n not in u for n in names):
+                raise LiveError("u: expected an object of the inputs " + ", ".join(names))
+            u = [float(u[n]) for n in names]
+        return Sample(float(t), values, None if j is None else float(j), u)
 
     def sample(self, message) -> dict:
         """The reply to one message from the rig."""
@@ -191,7 +199,7 @@ class LiveAdapter:
             if steps > 1:
                 self.missing += steps - 1
                 note = f"{steps - 1} sample(s) missing before t = {s.t:g} s"
-            j = s.j if s.j is not None else self.parts.index_of(s.y, self.parts.control(s.y, self.last_t), s.t)
+            j = s.j if s.j is not None else self.index(s)
             if inner.t_c is None and inner.adapting(self.step_start):
                 start_end = inner.observe(s.t, s.y, j)
                 if inner.t_c is not None:
@@ -213,6 +221,13 @@ class LiveAdapter:
         if note:
             reply["note"] = note
         return reply
+
+    def index(self, s) -> float:
+        """J_inst of a sample without one: the scenario's index of its outputs
+        (and of its inputs: as sent, else what the scenario's controller
+        commands at those outputs)."""
+        u = s.u if s.u is not None else self.parts.control(s.y, self.last_t)
+        return float(self.parts.index_of(s.y, u, s.t))
 
     def state(self) -> dict:
         inner = self.inner

@@ -8,6 +8,9 @@ The cheap plant is the test oscillator's damper study of
 tests/test_faults.py (plant-only); the one with an inner loop is the
 bundled quick study (slow)."""
 import csv
+import os
+import pathlib
+import shutil
 import json
 import subprocess
 import sys
@@ -241,3 +244,32 @@ def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(tmp_p
     result = json.loads((tmp_path / "lab" / "result.json").read_text())
     same_result(result, expected)
     assert [row["J"] for row in result["table16"]] == [row["J"] for row in expected["table16"]]
+
+
+def test_ask_and_tell_wait_for_no_one_a_directory_in_use_is_one_line(asked, tmp_path):
+    from codesign.store import Store, StoreError
+
+    study, rows = asked
+    holder = Store(study.run_dir, exclusive=True)  # another writer: a `codesign run` or `resume` of it
+    try:
+        with pytest.raises(StoreError, match="in use by process"):
+            study.ask()
+        path = write(tmp_path / "told.csv", [dict(r, J=J_of(r)) for r in rows])
+        refused = cli("tell", study.run_dir, path)
+        assert refused.returncode == 1 and "in use by process" in refused.stderr
+    finally:
+        holder.close()
+    assert study.ask().ids == ["1-1", "1-2", "1-3"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("jq") is None, reason="the script of docs/lab.md needs jq")
+def test_the_ask_tell_script_of_docs_lab_md_ends_where_codesign_run_does(damper, damper_run, tmp_path):
+    text = (REPO / "docs" / "lab.md").read_text()
+    script = tmp_path / "lab.sh"
+    script.write_text(text.split("```bash\n", 1)[1].split("```", 1)[0])
+    env = dict(os.environ, PATH=f"{pathlib.Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run(["bash", script, damper, tmp_path / "lab"], capture_output=True, text=True, env=env,
+                          timeout=900)
+    assert done.returncode == 0, done.stderr
+    same_result(json.loads((tmp_path / "lab" / "result.json").read_text()), damper_run)

@@ -182,3 +182,22 @@ def test_adapt_live_against_the_rig_at_20x_converges_inside_the_in_process_reduc
         converged = float(re.search(r"theta_sp = ([-0-9.e]+)", rig_out).group(1))
         assert lo <= converged <= hi
         assert f"theta_sp [{lo:.4g}, {hi:.4g}]" in out
+
+
+def test_a_sample_without_its_index_gets_the_scenarios_index_of_its_outputs(scenario, in_process):
+    """The rig's samples stripped of j: the adapter computes J_inst itself and reaches the same episode."""
+    from codesign.live import Connection
+
+    send = Connection.send
+
+    def without_index(self, message):
+        if "y" in message:
+            message = {k: v for k, v in message.items() if k != "j"}
+        send(self, message)
+
+    Connection.send = without_index
+    try:
+        session, result, _ = live_run(scenario)
+    finally:
+        Connection.send = send
+    assert result.J == in_process.J and result.controller == in_process.controller
