@@ -1,6 +1,6 @@
 """codesign: nested plant/controller co-design over FMUs.
 
-Commands: run, resume, episode, adapt, sweep, build-fmu, scenarios, inspect, export, report.
+Commands: run, resume, ask, tell, episode, adapt, rig, sweep, build-fmu, scenarios, inspect, export, report.
 """
 from __future__ import annotations
 
@@ -115,6 +115,8 @@ def cmd_adapt(args):
             if not spec.lower[i] <= initial[name] <= spec.upper[i]:
                 raise ScenarioError("--start", name, "initial value outside the adapted bounds")
         starts.append(initial)
+    if args.live is not None:
+        return _adapt_live(args, scenario, starts)
     items = []
     for initial in starts:
         config = scenario.episode_config()
@@ -128,6 +130,38 @@ def cmd_adapt(args):
             results[i] = episode_outcome(result)
     finally:
         executor.close()
+    return _adapt_report(args, scenario, starts, results)
+
+
+def _adapt_live(args, scenario, starts):
+    """The inner loop against a rig's live signal (codesign.live, docs/lab.md)."""
+    import time
+
+    from .live import LiveAdapter, serve
+
+    if len(starts) > 1:
+        print("codesign adapt: --live runs one episode: give at most one --start", file=sys.stderr)
+        return 2
+    session = LiveAdapter(scenario, starts[0])
+    wall = time.perf_counter()
+    serve(session, args.live, wait=args.wait, say=lambda text: print(f"codesign adapt: {text}", file=sys.stderr,
+                                                                      flush=True))
+    result = session.result(time.perf_counter() - wall)
+    if session.missing or session.ignored:
+        print(f"codesign adapt: {session.samples} samples, {session.missing} missing, {session.ignored} ignored",
+              file=sys.stderr)
+    costs = sorted(session.wall_update)
+    if costs:
+        print(f"codesign adapt: an update took {1e3 * costs[len(costs) // 2]:.3f} ms (median), "
+              f"{1e3 * costs[int(0.99 * (len(costs) - 1))]:.3f} ms (99th percentile) of the "
+              f"{1e3 * scenario.dt:g} ms sample period", file=sys.stderr)
+    if args.live == "-":  # stdout is the protocol: the table goes to stderr
+        return _adapt_report(args, scenario, starts, [result], stream=sys.stderr)
+    return _adapt_report(args, scenario, starts, [result])
+
+
+def _adapt_report(args, scenario, starts, results, stream=None):
+    spec = scenario.adapter
     names = list(spec.names)
     units = [scenario.controller_unit(n) for n in names]
     head = ([f"{n}_0 ({u})" for n, u in zip(names, units)] + [f"{n}* ({u})" for n, u in zip(names, units)]
@@ -152,7 +186,7 @@ def cmd_adapt(args):
                                                     flat]) + " |")
     text = (f"{scenario.name}: {spec.kind} adaptation of {', '.join(names)} ({scenario.mode}, {scenario.objective}), "
             f"evaluation window {spec.eval_seconds:g} s after convergence\n\n" + "\n".join(lines))
-    print(text)
+    print(text, file=stream or sys.stdout)
     if args.out:
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -172,6 +206,28 @@ def _adapt_task(item):
 
     fmu, config = item
     return run_episode_on(fmu, config)
+
+
+def cmd_rig(args):
+    """A rig simulator speaking the live protocol (codesign.rig)."""
+    from .rig import fly
+
+    if args.duration is not None:
+        args.set = [*(args.set or ()), f"duration={args.duration}"]
+    scenario = _scenario(args)
+    result = fly(scenario, args.connect, speed=args.speed, wait=args.wait,
+                 say=lambda text: print(f"codesign rig: {text}", file=sys.stderr, flush=True))
+    out = sys.stderr if args.connect == "-" else sys.stdout
+    controller = values_text(scenario.typed_controller(result.controller), 5)
+    tc = "" if result.t_c is None else f", t_c = {result.t_c:.1f} s"
+    again = f", {result.reconnections} reconnection(s)" if result.reconnections else ""
+    print(f"{scenario.name}: {result.simulated_seconds:g} s flown in {result.wall_seconds:.1f} s wall "
+          f"({result.simulated_seconds / max(result.wall_seconds, 1e-9):.1f}x real time){again}; {result.state}{tc}; "
+          f"{controller}" + (f"; J = {result.J:.6g}" if result.J is not None else ""), file=out)
+    if result.status != "ok":
+        print(f"codesign rig: episode {result.status}: {result.reason}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_sweep(args):
@@ -285,6 +341,72 @@ def _run_study(args, open_store):
     return 0
 
 
+def cmd_ask(args):
+    """The next batch of an ask/tell study (docs/lab.md); prints its path last."""
+    from .api import ask_tell
+    from .asktell import is_study_dir
+
+    if is_study_dir(args.target):
+        if args.out or args.seed is not None or args.set or args.mode or args.fmu:
+            print(f"codesign ask: {args.target} holds a study: its scenario is the one it started with "
+                  "(no --out, --seed, --set, --mode or --fmu)", file=sys.stderr)
+            return 2
+        study = ask_tell(args.target)
+    else:
+        if not args.out:
+            print(f"codesign ask: starting a study of {args.target} needs --out DIR (later: codesign ask DIR)",
+                  file=sys.stderr)
+            return 2
+        args.scenario = args.target
+        study = ask_tell(_scenario(args), out=args.out, seed=args.seed)
+    batch = study.ask()
+    if batch is None:
+        result = study.result
+        best = result.get("best")
+        if best:
+            print("best design: " + values_text({**best["plant"], **best["controller"]}, 5)
+                  + (f"; J = {best['objective']:.6g}" if best.get("objective") is not None else ""))
+        for warning in result.get("warnings", ()):
+            print(f"codesign ask: warning: {warning}", file=sys.stderr)
+        print(f"study finished ({result['status']}: {result['reason']}); result in {study.run_dir / 'result.json'}")
+        return 0
+    what = {"batch": f"iteration {batch.k}", "confirm": "the confirmation episode at the perceived optimum",
+            "compare": "the Table 16 comparison"}[batch.role]
+    print(f"{len(batch.rows)} episode{'s' if len(batch.rows) != 1 else ''} of {what}: run them and "
+          f"`codesign tell {study.run_dir} FILE.csv` (this file with a column J added)", file=sys.stderr)
+    print(batch.path)
+    return 0
+
+
+def cmd_tell(args):
+    """Records results measured on the rig; the study then walks on."""
+    from .api import ask_tell
+    from .study import iteration_line
+
+    from .asktell import TellError
+
+    study = ask_tell(args.run_dir)
+    try:
+        told = study.tell(args.file)
+    except TellError as exc:  # one line per problem; nothing of the file is stored
+        for line in exc.lines:
+            print(f"codesign tell: {line}", file=sys.stderr)
+        print(f"codesign tell: nothing of {args.file} was recorded; what was told before is kept", file=sys.stderr)
+        return 1
+    print(f"recorded {told.recorded} episode{'s' if told.recorded != 1 else ''} from {args.file}")
+    scenario = None
+    for row in told.iterations:
+        if scenario is None:
+            from .rundir import load_run
+            run = load_run(study.run_dir)
+            scenario = run.scenario
+            run.close()
+        print(iteration_line(scenario, row))
+    print("study finished: `codesign ask` prints the result" if told.finished
+          else f"next: codesign ask {study.run_dir}")
+    return 0
+
+
 def cmd_inspect(args):
     """What an FMU declares: version, kinds, platforms, capabilities, variables."""
     from .fmuinfo import format_fmu_info, read_fmu_info
@@ -379,6 +501,22 @@ def build_parser():
     study_options(p)
     p.set_defaults(func=cmd_resume)
 
+    p = sub.add_parser("ask", help="the next batch of an ask/tell study as DIR/batch-<k>.csv (docs/lab.md)")
+    p.add_argument("target", metavar="SCENARIO|DIR", help="a scenario to start a study (with --out), or its run "
+                   "directory to go on")
+    p.add_argument("--mode", help="the case's mode (starting a study)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="as for run (starting a study)")
+    p.add_argument("--fmu", help="replace the scenario's FMU (starting a study)")
+    p.add_argument("--out", help="the new study's run directory")
+    p.add_argument("--seed", type=int, help="replace the scenario's outer.seed (starting a study)")
+    p.set_defaults(func=cmd_ask)
+
+    p = sub.add_parser("tell", help="record results measured for an asked batch (the CSV with a column J)")
+    p.add_argument("run_dir", help="the study's run directory")
+    p.add_argument("file", help="the asked CSV with J (and optionally status, reason, NAME*, optimum_variance, "
+                   "convergence_time) added")
+    p.set_defaults(func=cmd_tell)
+
     p = sub.add_parser("episode", help="one closed-loop episode; writes trace.csv and summary.json")
     scenario_options(p)
     p.add_argument("--out", required=True, help="output folder")
@@ -390,7 +528,19 @@ def build_parser():
                    help="initial controller parameters of one run (repeat for more runs)")
     p.add_argument("--workers", type=worker_count, default=0, help="processes (default: all cores; 1 = serial)")
     p.add_argument("--out", help="folder for adapt.md and adapt.json")
+    p.add_argument("--live", metavar="ADDRESS", help="run against a rig's live signal instead: listen on HOST:PORT "
+                   "(port 0 picks one), or - for stdin/stdout (docs/lab.md)")
+    p.add_argument("--wait", type=float, default=60.0, help="with --live: seconds to wait for a dropped rig to "
+                   "connect again (default 60)")
     p.set_defaults(func=cmd_adapt)
+
+    p = sub.add_parser("rig", help="a rig simulator: flies the scenario's FMU for `adapt --live` (docs/lab.md)")
+    scenario_options(p)
+    p.add_argument("--connect", required=True, metavar="ADDRESS", help="the adapter's HOST:PORT, or - for "
+                   "stdin/stdout")
+    p.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    p.add_argument("--wait", type=float, default=60.0, help="seconds to keep trying to connect (default 60)")
+    p.set_defaults(func=cmd_rig)
 
     p = sub.add_parser("sweep", help="brute-force grid of episodes (one per point)")
     scenario_options(p)
