@@ -1,10 +1,124 @@
+import json
+import os
 import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+from typing import NamedTuple
 
 import pytest
 
-from codesign.fmubuild import build_fmu
+from codesign.executors import BLAS_ENV
+
+# one BLAS thread in the test process, as `codesign` itself (cli.main) and its workers have, set before
+# numpy loads: on two shared cores threaded OpenBLAS made test_inner's GP fits 20 times slower
+for _name, _value in BLAS_ENV.items():
+    os.environ.setdefault(_name, _value)
+
+from codesign.fmubuild import build_fmu  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
+QUICK = REPO / "scenarios" / "quick.toml"
+VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
+
+
+def run_cli(*args, timeout=900, cwd=REPO):
+    """``python -m codesign.cli ARGS`` (run from the repository), its output captured."""
+    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+class StudyRun(NamedTuple):
+    """A finished ``codesign run``: its run directory, result.json and the process (stdout, stderr)."""
+    out: pathlib.Path
+    result: dict
+    proc: subprocess.CompletedProcess
+
+
+def run_study(scenario, out, *args):
+    """``codesign run SCENARIO --out OUT ARGS``, which must succeed."""
+    proc = run_cli("run", scenario, "--out", out, *args)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return StudyRun(out, json.loads((out / "result.json").read_text()), proc)
+
+
+# The studies several modules read are run once per session (a module's own
+# shapes stay in the module).  They are slow: a test that uses one, directly or
+# through another fixture, is marked slow here; every other slow test says so itself.
+SLOW_FIXTURES = {"quick_study", "vendor_study"}
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="session")
+def quick_study(tmp_path_factory):
+    """scenarios/quick.toml (2 iterations of 4, confirmation, Table 16), uninterrupted on the process pool:
+    read by test_study, test_export and test_report (which writes its report and figures into the run
+    directory; nothing else writes there)."""
+    return run_study(QUICK, tmp_path_factory.mktemp("quick") / "run", "--workers", 2)
+
+
+@pytest.fixture(scope="session")
+def vendor_study(tmp_path_factory):
+    """scenarios/vendor_oscillator.toml on a copy of the test oscillator (the generic controller with RGP-C,
+    the design variable damping the FMU's c): read by test_vendor and test_export."""
+    sys.path.insert(0, str(REPO / "tests" / "fmus"))
+    from build import build
+
+    fmu = tmp_path_factory.mktemp("osc") / "Oscillator.fmu"
+    shutil.copyfile(build("oscillator"), fmu)
+    return run_study(VENDOR, tmp_path_factory.mktemp("vendor") / "run", "--fmu", fmu, "--workers", 2)
+
+
+# -- long checks started with the session -------------------------------------------------------
+#
+# A command that takes minutes of one core and depends on nothing the tests do starts as soon as
+# the session knows it will run the test that checks it, on the core the (serial) test process
+# leaves idle; the test then waits for its outcome.
+
+#: node id of the test -> the command it checks
+EARLY = {"tests/test_fmu_interface.py::test_generated_sources_are_up_to_date[derive_bat.py]":
+         (sys.executable, str(REPO / "fmus" / "bat" / "derive_bat.py"), "--check")}
+_STARTED = {}  # node id -> (process, its output file)
+
+
+def pytest_collection_finish(session):
+    for item in session.items:
+        argv = EARLY.get(item.nodeid)
+        if argv and item.nodeid not in _STARTED:
+            out = tempfile.TemporaryFile("w+")
+            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+            # reaped as it ends: a zombie child trips tests that walk this process's children (test_faults)
+            threading.Thread(target=proc.wait, daemon=True).start()
+            _STARTED[item.nodeid] = (proc, out)
+
+
+def pytest_sessionfinish(session):
+    for proc, out in _STARTED.values():
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        out.close()
+
+
+def command_outcome(nodeid, argv, timeout=1800):
+    """(exit code, stdout and stderr) of ``argv``: the run started with the session for this test
+    (EARLY), or one run now."""
+    if nodeid in _STARTED:
+        assert tuple(argv) == EARLY[nodeid], (argv, EARLY[nodeid])
+        proc, out = _STARTED[nodeid]
+        proc.wait(timeout)
+        out.seek(0)
+        return proc.returncode, out.read()
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=REPO)
+    return proc.returncode, proc.stdout + proc.stderr
 
 
 @pytest.fixture(scope="session")

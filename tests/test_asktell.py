@@ -234,13 +234,12 @@ def test_set_inner_settings_and_inner_off_reach_the_episode():
 
 
 @pytest.mark.slow
-def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(tmp_path):
-    """The quick study (RGP-C in every episode): the rig must run the asked
-    adapter seed, and the Table 16 rows at fixed parameters (inner=off)."""
-    ran = cli("run", "quick", "--out", tmp_path / "run", "--workers", "2", "-q")
-    assert ran.returncode == 0, ran.stderr
+def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(quick_study, tmp_path):
+    """The quick study (RGP-C in every episode; `codesign run` of it is the
+    session's quick_study): the rig must run the asked adapter seed, and the
+    Table 16 rows at fixed parameters (inner=off)."""
     drive_with_episode_command("quick", tmp_path / "lab", tmp_path)
-    expected = json.loads((tmp_path / "run" / "result.json").read_text())
+    expected = quick_study.result
     result = json.loads((tmp_path / "lab" / "result.json").read_text())
     same_result(result, expected)
     assert [row["J"] for row in result["table16"]] == [row["J"] for row in expected["table16"]]

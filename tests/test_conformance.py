@@ -34,6 +34,8 @@ from conftest import REPO
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
 
+pytestmark = pytest.mark.slow  # every command end to end, studies included
+
 EXPORTS = ("ssv", "ssp", "json", "csv", "mat", "modelica")
 EXPORT_FILES = {"ssv": ".ssv", "ssp": ".ssp", "json": ".json", "csv": ".csv", "mat": ".mat", "modelica": ".mo"}
 COMMANDS = ("inspect", "inspect_json", "episode", "sweep", "adapt", "run", "resume",

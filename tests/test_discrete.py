@@ -221,6 +221,7 @@ duration = 1.0
 
 # -- a study over them -----------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_study_finds_the_known_optimum_on_admissible_values_only(study):
     from codesign.store import Store
 
@@ -247,6 +248,7 @@ def test_a_study_finds_the_known_optimum_on_admissible_values_only(study):
     assert '"overdrive": true' in text and '"gears": 5,' in text
 
 
+@pytest.mark.slow
 def test_the_g_optimal_doe_proposes_admissible_designs(gearbox, tmp_path):
     path = tmp_path / "g.toml"
     path.write_text(scenario_text(gearbox, "gears = [2, 7]\noverdrive = [0, 1]\nshift = [1, 4]",
@@ -265,6 +267,7 @@ def test_the_g_optimal_doe_proposes_admissible_designs(gearbox, tmp_path):
 
 # -- the exports --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_the_exports_write_discrete_values_as_their_type(study, tmp_path):
     from codesign.export import export_run, read_ssv
     from scipy.io import loadmat
@@ -287,6 +290,7 @@ def test_the_exports_write_discrete_values_as_their_type(study, tmp_path):
     assert int(mat["gears"]) == 5 and bool(mat["overdrive"]) and int(mat["shift"]) == 2
 
 
+@pytest.mark.slow
 def test_fixed_discrete_parameters_and_their_exports_applied_back_reproduce_the_plant(gearbox, tmp_path):
     """[plant.parameters] holds a Boolean false and an Enumeration item; the SSP (fmpy's SSP simulation)
     and the JSON values (fmpy's simulate_fmu start values) set them back as the study did."""

@@ -44,6 +44,7 @@ def test_square_wave_crosswind_at_a_good_point_beats_1_2_in_a_short_run():
     assert result.J == pytest.approx(result.means["power_factor_mean"])
 
 
+@pytest.mark.slow
 def test_an_unstable_corner_is_a_reported_failure_not_a_crash_or_nan(tmp_path):
     corner = ["x_cm=0.42", "net_buoyancy=0.05", "a_sq=25", "T_sq=15"]
     result, _ = episode(SCENARIOS / "squarewave.toml", *corner)
@@ -75,14 +76,16 @@ def test_mirrored_square_waves_give_mirrored_lateral_motion():
 
 
 def test_episode_command_writes_trace_and_summary(tmp_path):
+    """A short episode as asked for (`--duration 20`: the default window scales to it), its trace and summary."""
     proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", "--mode", "crosswind",
-                           "--set", "Theta_lim=12", "--duration", "40", "--out", str(tmp_path)],
+                           "--set", "Theta_lim=12", "--duration", "20", "--out", str(tmp_path)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in ("status", "J", "power_factor_mean", "simulated_seconds", "wall_seconds"):
         assert key in summary
-    assert summary["status"] == "ok" and summary["simulated_seconds"] == pytest.approx(40)
+    assert summary["status"] == "ok" and summary["simulated_seconds"] == pytest.approx(20)
+    assert math.isfinite(summary["J"])
     assert summary["parameters"]["controller"]["Theta_lim"] == pytest.approx(12)  # reported as typed, degrees
     header, *rows = (tmp_path / "trace.csv").read_text().splitlines()
     assert header.split(",")[:2] == ["time", "u_center"] and len(rows) > 100
@@ -131,6 +134,7 @@ def test_bundled_scenarios_load_and_convert_degrees_once():
     assert sc.typed()["plant"]["theta_p0"] == pytest.approx(-5)
 
 
+@pytest.mark.slow
 def test_sweep_command_tabulates_a_grid(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "codesign.cli", "sweep", str(SCENARIOS / "stationary.toml"), "-q",
                            "--grid", "theta_sp=6,12", "--duration", "40", "--workers", "1", "--out", str(tmp_path)],
@@ -139,21 +143,6 @@ def test_sweep_command_tabulates_a_grid(tmp_path):
     rows = (tmp_path / "sweep.csv").read_text().splitlines()
     assert rows[0].startswith("theta_sp,status,J") and len(rows) == 3
     assert "| theta_sp | J |" in (tmp_path / "sweep.md").read_text() and "best: theta_sp = " in proc.stdout
-
-
-def test_rgp_adaptation_of_the_pitch_set_point_converges_near_the_brute_force_best():
-    """Study (a) of docs/studies.md in miniature: from 2 deg, RGP-C reduces
-    [0, 20] deg to an interval holding the brute-force best (11 deg, 1 deg
-    sweep) and flat to 5 % (eq 84), then evaluates J there."""
-    result, config = episode(SCENARIOS / "adapt_stationary.toml")
-    assert result.ok and result.convergence_time is not None
-    report = result.adapter_report
-    lo, hi = (math.degrees(report[k]["theta_sp"]) for k in ("reduced_lower", "reduced_upper"))
-    assert lo <= 11.0 <= hi and hi - lo < 10
-    assert report["flatness_reduced"] <= 0.05 < report["flatness_full"]
-    assert 8 <= math.degrees(result.controller["theta_sp"]) <= 14
-    assert result.simulated_seconds == pytest.approx(result.convergence_time + config.adapter.eval_seconds, abs=0.03)
-    assert result.J < 3.2 and result.optimum_variance > 0
 
 
 @pytest.mark.parametrize("inner, field, reason", [
@@ -176,8 +165,15 @@ def test_bad_inner_loop_settings_are_named_before_anything_runs(tmp_path, inner,
     assert info.value.field == field and reason in info.value.reason
 
 
-def test_adapt_command_prints_the_table_of_several_starts(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "adapt", str(SCENARIOS / "adapt_stationary.toml"),
+@pytest.mark.slow
+def test_rgp_adaptation_from_two_starts_converges_near_the_brute_force_best(tmp_path):
+    """Study (a) of docs/studies.md in miniature, by `codesign adapt` from 2 and
+    18 deg at once: from 2 deg (the scenario's start) RGP-C reduces [0, 20] deg
+    to an interval holding the brute-force best (11 deg, 1 deg sweep) and flat
+    to 5 % (eq 84), then evaluates J there; from 18 deg it finds the same
+    optimum to 10 % of the range; the table lists both starts."""
+    scenario = SCENARIOS / "adapt_stationary.toml"
+    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "adapt", str(scenario),
                            "--start", "theta_sp=2", "--start", "theta_sp=18", "--out", str(tmp_path)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -187,14 +183,25 @@ def test_adapt_command_prints_the_table_of_several_starts(tmp_path):
     assert abs(optima[0] - optima[1]) <= 2.0  # 10 % of the range
     data = json.loads((tmp_path / "adapt.json").read_text())
     assert [d["initial"]["theta_sp"] for d in data] == pytest.approx([2, 18])
+    from_2 = data[0]["result"]
+    assert from_2["status"] == "ok" and from_2["convergence_time"] is not None
+    lo, hi = (math.degrees(from_2[k]["theta_sp"]) for k in ("reduced_lower", "reduced_upper"))
+    assert lo <= 11.0 <= hi and hi - lo < 10
+    assert from_2["flatness_reduced"] <= 0.05 < from_2["flatness_full"]
+    assert 8 <= data[0]["optimum"]["theta_sp"] <= 14
+    eval_seconds = load_scenario(scenario).adapter.eval_seconds
+    assert from_2["simulated_seconds"] == pytest.approx(from_2["convergence_time"] + eval_seconds, abs=0.03)
+    assert from_2["J"] < 3.2 and from_2["optimum_variance"] > 0
 
 
+@pytest.mark.slow
 def test_settle_moves_the_evaluation_window_after_convergence(bat_fmu):
     from dataclasses import replace
 
     from codesign.episode import run_episode_on
 
     config = load_scenario(SCENARIOS / "quick.toml").episode_config()
+    config.adapter = replace(config.adapter, eval_seconds=10.0)  # where the window starts shows as well in 10 s
     plain = run_episode_on(bat_fmu, config)
     config.adapter = replace(config.adapter, settle=15.0)
     settled = run_episode_on(bat_fmu, config)
@@ -218,8 +225,4 @@ def test_a_short_episode_scales_the_default_window_and_an_explicit_one_names_the
         load_scenario(path, assignments=["duration=40"])
     assert info.value.field == "objective.window_start"
     assert "a duration of at least 60 s" in info.value.reason, str(info.value)
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", "--duration", "20",
-                           "--out", str(tmp_path / "short")], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads((tmp_path / "short" / "summary.json").read_text())
-    assert summary["status"] == "ok" and math.isfinite(summary["J"])
+    # `codesign episode --duration 20`: test_episode_command_writes_trace_and_summary

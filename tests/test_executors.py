@@ -6,6 +6,7 @@ The task functions are module-level functions of this module: the spawned
 worker processes import them by name (pytest puts tests/ on sys.path, and a
 spawned child inherits the parent's sys.path).
 """
+import contextlib
 import hashlib
 import multiprocessing
 import os
@@ -100,14 +101,15 @@ def local():
 # --------------------------------------------------------------------- tests
 
 
-def test_all_executors_give_the_same_results(dask_executor):
+@pytest.mark.parametrize("kind", ["serial", "local", pytest.param("dask", marks=pytest.mark.slow)])
+def test_all_executors_give_the_same_results(kind, request):
     items = list(range(7))
-    expected = {i: i * i for i in items}
-    with LocalExecutor(2) as local_ex:
-        for ex in (SerialExecutor(), local_ex, dask_executor):
-            pairs = list(ex.map(square, items))
-            assert sorted(i for i, _ in pairs) == items  # every item exactly once
-            assert dict(pairs) == expected, type(ex).__name__
+    with contextlib.ExitStack() as stack:
+        ex = {"serial": SerialExecutor, "local": lambda: stack.enter_context(LocalExecutor(2)),
+              "dask": lambda: request.getfixturevalue("dask_executor")}[kind]()
+        pairs = list(ex.map(square, items))
+    assert sorted(i for i, _ in pairs) == items  # every item exactly once
+    assert dict(pairs) == {i: i * i for i in items}
 
 
 @pytest.mark.parametrize("how, text", [("exit", "exit code 3"), ("kill", "signal 9, SIGKILL")])
@@ -181,9 +183,11 @@ def test_local_keyboard_interrupt_stops_the_workers():
 
 def test_local_workers_have_one_blas_thread(local, monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "8")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")  # not the test process's 1 (conftest): the workers' own
     monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
     assert dict(local.map(blas_env, [0]))[0] == dict.fromkeys(executors.BLAS_ENV, "1")
-    assert os.environ["OMP_NUM_THREADS"] == "8" and "MKL_NUM_THREADS" not in os.environ
+    assert os.environ["OMP_NUM_THREADS"] == "8" and os.environ["OPENBLAS_NUM_THREADS"] == "4"
+    assert "MKL_NUM_THREADS" not in os.environ
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
@@ -235,6 +239,7 @@ def test_shared_file_that_does_not_exist(tmp_path):
         SerialExecutor().map(read_shared, [0], shared_file=tmp_path / "missing.fmu")
 
 
+@pytest.mark.slow
 def test_dask_shared_file_is_written_once_per_worker(dask_executor, tmp_path):
     data = os.urandom(4096)  # a new sha256: no worker has it yet
     shared = tmp_path / "plant.fmu"
@@ -254,6 +259,7 @@ def test_dask_shared_file_is_written_once_per_worker(dask_executor, tmp_path):
     assert expected.read_bytes() == data
 
 
+@pytest.mark.slow
 def test_dask_a_crash_takes_only_its_item(dask_executor):
     items = [(x, "exit" if x == 2 else "raise" if x == 5 else None) for x in range(8)]
     results = dict(dask_executor.map(crash_or_square, items))
@@ -266,6 +272,7 @@ def test_dask_a_crash_takes_only_its_item(dask_executor):
     assert dict(dask_executor.map(square, range(4))) == {x: x * x for x in range(4)}
 
 
+@pytest.mark.slow
 def test_dask_breaking_out_early_cancels_the_rest(dask_executor):
     for _ in dask_executor.map(slow_pid, range(6)):
         break

@@ -9,7 +9,6 @@ import json
 import math
 import pathlib
 import re
-import subprocess
 import sys
 import zipfile
 
@@ -18,25 +17,15 @@ import pytest
 
 from codesign.fmubuild import build_fmu
 
-from conftest import ARRAY_SCENARIO, REPO, zip_files
-
-QUICK = REPO / "scenarios" / "quick.toml"
-
-
-def run_cli(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
+from conftest import ARRAY_SCENARIO, REPO, run_cli, zip_files
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    """The quick study, run once for this module: (run dir, result.json)."""
-    out = tmp_path_factory.mktemp("export") / "quick"
-    proc = run_cli("run", QUICK, "--out", out, "--workers", 2, "-q")
-    assert proc.returncode == 0, proc.stderr
-    result = json.loads((out / "result.json").read_text())
+def quick_run(quick_study):
+    """The session's quick study: (run dir, result.json)."""
+    result = quick_study.result
     assert result["best"].get("objective") is not None and result["best"].get("objective_episode")
-    return out, result
+    return quick_study.out, result
 
 
 @pytest.fixture(scope="module")
@@ -464,9 +453,6 @@ def test_export_errors_name_the_run_dir(tmp_path, made_up_run):
 
 # -- vendor FMUs: the FMU's names and units, FMI 3.0 array elements ----------------------------------
 
-VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
-
-
 def _test_fmu(kind):
     """A test FMU of tests/fmus/build.py (cached by the script)."""
     sys.path.insert(0, str(REPO / "tests" / "fmus"))
@@ -481,19 +467,12 @@ def osc_fmu():
 
 
 @pytest.fixture(scope="module")
-def vendor_run(osc_fmu, tmp_path_factory):
-    """scenarios/vendor_oscillator.toml run once on a copy of the oscillator
+def vendor_run(vendor_study):
+    """The session's study of scenarios/vendor_oscillator.toml on a copy of the oscillator
     (the design variable damping is the FMU's c): (run dir, result.json)."""
-    import shutil
-
-    fmu = tmp_path_factory.mktemp("osc") / "Oscillator.fmu"
-    shutil.copyfile(osc_fmu, fmu)
-    out = tmp_path_factory.mktemp("export") / "vendor"
-    proc = run_cli("run", VENDOR, "--fmu", fmu, "--out", out, "--workers", 2, "-q")
-    assert proc.returncode == 0, proc.stderr
-    result = json.loads((out / "result.json").read_text())
+    result = vendor_study.result
     assert result["best"].get("objective") is not None and result["best"].get("objective_episode")
-    return out, result
+    return vendor_study.out, result
 
 
 def made_up_vendor_run(tmp_path, text, fmu, best):

@@ -208,14 +208,20 @@ def test_a_worker_killed_by_a_signal_mid_episode_changes_nothing(tmp_path):
     def kill_a_worker():
         import psutil
 
-        deadline = time.time() + 120
+        deadline, seen = time.time() + 120, {}
         while time.time() < deadline and not killed:
             for child in psutil.Process().children():
-                if "spawn_main" in " ".join(child.cmdline()) and child.cpu_percent(interval=0.05) > 0:
+                try:
+                    if "spawn_main" not in " ".join(child.cmdline()):
+                        continue
+                    busy = sum(child.cpu_times()[:2])
+                except psutil.Error:
+                    continue
+                if busy - seen.setdefault(child.pid, busy) > 0.05:  # running an episode, not idle
                     os.kill(child.pid, signal.SIGKILL)
                     killed.append(child.pid)
                     return
-            time.sleep(0.01)
+            time.sleep(0.02)
 
     watcher = threading.Thread(target=kill_a_worker)
     watcher.start()

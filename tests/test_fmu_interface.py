@@ -13,6 +13,8 @@ from fmpy.validation import validate_fmu
 
 from codesign import fmubuild
 
+from conftest import command_outcome
+
 REPO = pathlib.Path(__file__).resolve().parent.parent
 
 
@@ -58,11 +60,13 @@ def test_shared_library_has_no_dynamic_sundials_dependency(bat_fmu, tmp_path):
     assert " fmi2DoStep" in symbols
 
 
-@pytest.mark.parametrize("script", ["variables.py", "derive_bat.py"])
-def test_generated_sources_are_up_to_date(script):
-    proc = subprocess.run([sys.executable, str(REPO / "fmus" / "bat" / script), "--check"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+# derive_bat.py --check derives the model with sympy again: minutes of one core, started with the session
+# (conftest.EARLY)
+@pytest.mark.parametrize("script", ["variables.py", pytest.param("derive_bat.py", marks=pytest.mark.slow)])
+def test_generated_sources_are_up_to_date(script, request):
+    returncode, output = command_outcome(request.node.nodeid, (sys.executable, str(REPO / "fmus" / "bat" / script),
+                                                               "--check"))
+    assert returncode == 0, output
 
 
 def test_build_is_cached_by_source_hash(bat_fmu, tmp_path):

@@ -189,6 +189,7 @@ def _basis_rms(seed, white_noise, dt=0.05, psi=0.97, noise_var=0.1, duration=80.
     return float(np.sqrt(np.mean((filt.mean - f(X[:, 0])) ** 2)))
 
 
+@pytest.mark.slow
 def test_rgpc_beats_rgp_under_colored_noise():
     assert math.exp(-0.05 / (-0.05 / math.log(0.97))) == pytest.approx(0.97)  # psi = exp(-dt / tau)
     assert _basis_rms(0, white_noise=False) < _basis_rms(0, white_noise=True)
@@ -250,6 +251,7 @@ def quadratic_1d(p):
     return 2.0 + 6.0 * ((p[0] + 5.0) / 20.0 - 0.6) ** 2
 
 
+@pytest.mark.slow
 def test_reduction_keeps_the_true_optimum_over_seeds():
     """Eqs 81-83 at k_conf = 1.96 keep the basis point of the true optimum in
     nearly every run (allowing the binomial spread of a 5 % error rate), while
@@ -359,6 +361,7 @@ def test_average_window_feeds_the_filter_block_means():
     assert ad.filter.psi == pytest.approx(math.exp(-W / 0.3))
 
 
+@pytest.mark.slow
 def test_lap_averaging_removes_a_periodic_scatter():
     """J_inst = f(p) + a lap-periodic term (std 0.4, as the crosswind power
     factor) + a little white noise.  RGP-C on every sample with an AR(1)

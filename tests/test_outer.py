@@ -437,6 +437,7 @@ FAST = {"gp_bo": {"restarts": 0}, "g_optimal": {"exchange_starts": 1}}
 # perceived optimum may sit from the true one: the GP finds the optimum node; the distance-weighted
 # average of eq 32 is a smoother, biased towards the data, and the G-optimal batches sit on the
 # boundary of the reduced space (the dissertation's reason to prefer the GP)
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, min_reduced, max_miss, mean_miss", [("gp_bo", 90.0, 0.051, 0.01),
                                                                     ("g_optimal", 50.0, 0.4, 0.15)])
 def test_reduction_never_removes_the_optimum_and_reduces_the_space(kind, min_reduced, max_miss, mean_miss):

@@ -52,3 +52,31 @@ def test_log_lines_reach_the_plant_after_other_code_took_fmpys_logging_proxy(bat
     finally:
         plant.reset()  # points the proxy back at the plants before `callbacks` goes away
     assert "slack" in err.reason and foreign == []
+
+
+def test_the_cached_episode_plant_keeps_its_log_after_the_exports_sequence(bat_fmu, bat_plant):
+    """The test-order defect of issue 14 in one process: tests/test_export.py's in-process sequence (an
+    episode on the process's cached plant, fmpy simulating the same FMU, with and without a logger of its
+    own, and an FMI 2.0 plant instantiated after the cached one), then tests/test_episode.py's unstable
+    corner on that cached plant.  Before the dispatcher the corner said "(the FMU logged nothing)": its
+    messages went to the plant instantiated last."""
+    import fmpy
+
+    from codesign.episode import run_episode_on
+    from codesign.scenario import load_scenario
+
+    from conftest import REPO
+
+    squarewave = REPO / "scenarios" / "squarewave.toml"
+    config = load_scenario(squarewave, assignments=["duration=4", "window_start=1"]).episode_config()
+    assert run_episode_on(bat_fmu, config).ok  # the cached plant of every fixed-parameter BAT episode
+    fmpy.simulate_fmu(str(bat_fmu), stop_time=0.5, step_size=DT, output=["z"])
+    foreign = []
+    fmpy.simulate_fmu(str(bat_fmu), stop_time=0.5, step_size=DT, output=["z"],
+                      logger=lambda *args: foreign.append(args[-1]))
+    later = bat_plant(WINCHES, ["z"], instance_name="episode")  # instantiated after the cached one
+    later.reset()
+    corner = load_scenario(squarewave, assignments=["x_cm=0.42", "net_buoyancy=0.05", "a_sq=25", "T_sq=15"])
+    result = run_episode_on(bat_fmu, corner.episode_config())
+    assert result.status == "failed" and "twist" in result.reason, result.reason
+    assert "logged nothing" not in result.reason and list(later.log) == []

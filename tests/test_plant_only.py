@@ -80,6 +80,7 @@ def damper_run(osc, tmp_path_factory):
     return tmp / "run", cli("run", path, "--out", tmp / "run", "-q", cwd=tmp)
 
 
+@pytest.mark.slow
 def test_a_plant_only_study_finds_the_damping_of_least_energy(damper_run):
     """d/dc (m/2c + c/2k) = 0 at c = sqrt(k m) = 2 N s/m; the rectangle rule
     on the samples at the end of each step leaves out about dt x0^2 / 2."""
@@ -107,6 +108,7 @@ def rectangle_integral_x2(x, dt=DT):
     return float(np.sum(np.asarray(x[1:]) ** 2) * dt)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", ["json", "csv"])
 def test_exported_values_applied_by_fmpy_reproduce_the_studys_J(damper_run, osc, fmt):
     """The exported plant values (in the FMU's own units: x0 in mm) as fmpy
@@ -131,6 +133,7 @@ def test_exported_values_applied_by_fmpy_reproduce_the_studys_J(damper_run, osc,
     assert rectangle_integral_x2(out["x"]) == pytest.approx(J, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_the_exported_ssp_simulated_by_fmpy_reproduces_the_studys_J(damper_run):
     from codesign.export import simulate_ssp
 
@@ -145,6 +148,7 @@ def test_the_exported_ssp_simulated_by_fmpy_reproduces_the_studys_J(damper_run):
     assert float(np.sum(x ** 2) * DT) == pytest.approx(J, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_episode_and_sweep_of_a_plant_only_scenario(osc, tmp_path):
     path = tmp_path / "damper.toml"
     path.write_text(plant_only(osc))
@@ -156,7 +160,8 @@ def test_episode_and_sweep_of_a_plant_only_scenario(osc, tmp_path):
     assert summary["J"] == pytest.approx(integral_x2(2.0) - DT / 2, rel=0.01)
     assert "power_factor_mean" not in summary
     # sweep: the best point by the scenario's sense (min), not the BAT's
-    proc = cli("sweep", path, "--grid", "c=0.5,2.0,8.0", "--out", tmp_path / "sweep", "-q", cwd=tmp_path)
+    proc = cli("sweep", path, "--grid", "c=0.5,2.0,8.0", "--workers", 1, "--out", tmp_path / "sweep", "-q",
+               cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "best: c = 2, J = " in proc.stdout
     header = (tmp_path / "sweep" / "sweep.csv").read_text().splitlines()[0]

@@ -1,11 +1,11 @@
 """Figures and the HTML report of a study (codesign.rundir, codesign.replay, codesign.figures, codesign.report,
 `codesign report`), and progress on a terminal and off it.
 
-One small stored study (scenarios/quick.toml, about 45 s on two cores) is
-made once for the module, and a shorter one of a plant that is not the BAT
-(the test oscillator under the generic controller, a few seconds); the
-figures their stores cannot give (2D inner loops, 1D and 3D design spaces)
-are drawn from synthetic data.
+The session's stored quick study (scenarios/quick.toml, about a minute on two
+cores; tests/conftest.py) is read, and a shorter one of a plant that is not
+the BAT (the test oscillator under the generic controller, a few seconds) is
+made for the module; the figures their stores cannot give (2D inner loops, 1D
+and 3D design spaces) are drawn from synthetic data.
 """
 import base64
 import io
@@ -45,18 +45,9 @@ def assert_sensible_png(path_or_bytes, min_size=(500, 300), max_size=(3000, 3000
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    """A finished quick study (2 iterations of 4, confirmation, Table 16), run by the CLI: (run dir, stderr)."""
-    out = tmp_path_factory.mktemp("report") / "quick"
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "run", str(QUICK), "--out", str(out),
-                           "--workers", "2"], capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return out, proc.stderr
-
-
-@pytest.fixture(scope="module")
-def run_dir(study):
-    return study[0]
+def run_dir(quick_study):
+    """The session's finished quick study (2 iterations of 4, confirmation, Table 16), run by the CLI."""
+    return quick_study.out
 
 
 @pytest.fixture(scope="module")
@@ -358,6 +349,7 @@ def vendor_report(tmp_path_factory):
     return out, write_report(out).read_text()
 
 
+@pytest.mark.slow
 def test_the_report_of_a_generic_study_has_its_traces_and_inner_loop_figures(vendor_report):
     run_dir, text = vendor_report
     pngs = {p.stem for p in (run_dir / "figures").glob("*.png")}
@@ -378,6 +370,7 @@ def test_the_report_of_a_generic_study_has_its_traces_and_inner_loop_figures(ven
         assert bat not in shown, bat
 
 
+@pytest.mark.slow
 def test_generic_reruns_trace_every_plant_input_and_output(vendor_report):
     from codesign import figures, replay
 
@@ -411,8 +404,8 @@ def test_generic_reruns_trace_every_plant_input_and_output(vendor_report):
 
 # ---------------------------------------------------------------- progress
 
-def test_study_progress_off_a_terminal_is_plain_lines(study):
-    _, stderr = study
+def test_study_progress_off_a_terminal_is_plain_lines(quick_study):
+    stderr = quick_study.proc.stderr
     assert "\x1b" not in stderr and "\r" not in stderr
     assert re.search(r"^iteration 1: best x_cm = [\d.]+, K_A = [\d.]+; theta_sp = [\d.]+; J\^ = ", stderr, re.M)
     assert re.search(r"^13/13 episodes(, \d+ failed)?, best J [\d.]+, p\* x_cm = [\d.]+, K_A = ",

@@ -323,9 +323,10 @@ def test_broken_fmus_and_scenarios_are_named_before_anything_runs(osc, tmp_path,
     err = info.value
     assert len(err.errors) == 1 and err.field == field and reason in err.reason, str(err)
     assert str(path) in str(err)
-    proc = run_cli("run", path, "--out", tmp_path / "never")
-    assert proc.returncode == 1 and field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / "never").exists()
+    if kind in ("not a zip", "out of range"):  # the command prints any ScenarioError so: a file and a value
+        proc = run_cli("run", path, "--out", tmp_path / "never")
+        assert proc.returncode == 1 and field in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "never").exists()
 
 
 def test_every_mistake_of_a_vendor_scenario_is_reported_at_once(osc, tmp_path):
@@ -373,14 +374,12 @@ def test_a_bat_scenario_on_a_foreign_fmu_says_what_the_flight_controller_needs(o
 # -- end to end: the oscillator co-designed from a scenario file ------------------------------------
 
 @pytest.fixture(scope="module")
-def example_run(osc, tmp_path_factory):
-    fmu = tmp_path_factory.mktemp("fmu") / "Oscillator.fmu"
-    shutil.copyfile(osc, fmu)
-    out = tmp_path_factory.mktemp("vendor") / "run"
-    proc = run_cli("run", EXAMPLE, "--fmu", fmu, "--out", out, "--workers", 2)
-    return out, proc
+def example_run(vendor_study):
+    """The session's study of this scenario on a copy of the oscillator: (run dir, the run command's process)."""
+    return vendor_study.out, vendor_study.proc
 
 
+@pytest.mark.slow
 def test_a_fixed_controller_study_of_the_oscillator_runs_with_a_replaced_fmu(osc, tmp_path):
     head, rest = EXAMPLE.read_text().split("[inner]", 1)
     text = (head + "[episode]" + rest.split("[episode]", 1)[1]).replace("kp = 2.0", "kp = 5.0") \
