@@ -104,6 +104,7 @@ def same_result(a, b):
     assert a["simulated_seconds"] == pytest.approx(b["simulated_seconds"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_an_ask_tell_study_with_codesign_episode_as_the_rig_ends_where_codesign_run_does(damper, damper_run,
                                                                                          tmp_path):
     run_dir = tmp_path / "lab"

@@ -110,6 +110,7 @@ def test_a_second_writer_of_a_run_directory_is_refused_naming_the_process_that_h
     again.close()
 
 
+@pytest.mark.slow
 def test_two_runs_of_one_directory_at_once_make_one_store_and_one_clear_refusal(scenario_path, tmp_path):
     for attempt in range(4):
         out = tmp_path / f"run{attempt}"
