@@ -16,6 +16,10 @@ from codesign.executors import BLAS_ENV
 # numpy loads: on two shared cores threaded OpenBLAS made test_inner's GP fits 20 times slower
 for _name, _value in BLAS_ENV.items():
     os.environ.setdefault(_name, _value)
+# the suite starts some 400 `codesign` subprocesses: with PYTHONDONTWRITEBYTECODE set (as on these machines)
+# each one compiles every module it imports again (0.4 s of its start-up)
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 from codesign.fmubuild import build_fmu  # noqa: E402
 
@@ -52,9 +56,14 @@ SLOW_FIXTURES = {"quick_study", "vendor_study"}
 
 @pytest.hookimpl(tryfirst=True)  # before -m deselects
 def pytest_collection_modifyitems(config, items):
+    reads_a_study = {item.path for item in items if SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))}
+    grouped = config.pluginmanager.hasplugin("xdist")
     for item in items:
         if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
+        if grouped:  # pytest -n N --dist loadgroup (the README's command): a module's tests share one worker, so
+            # its module fixtures run once, and the modules that read the session's studies share one
+            item.add_marker(pytest.mark.xdist_group("studies" if item.path in reads_a_study else item.path.stem))
 
 
 @pytest.fixture(scope="session")
@@ -90,6 +99,8 @@ _STARTED = {}  # node id -> (process, its output file)
 
 
 def pytest_collection_finish(session):
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # every worker collects every test: under xdist, the test runs it
+        return
     for item in session.items:
         argv = EARLY.get(item.nodeid)
         if argv and item.nodeid not in _STARTED:

@@ -9,6 +9,7 @@ tests/test_faults.py (plant-only); the one with an inner loop is the
 bundled quick study (slow)."""
 import csv
 import os
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 import pathlib
 import shutil
 import json
@@ -69,8 +70,23 @@ def told_row(row, summary):
     return told
 
 
-def drive_with_episode_command(scenario, run_dir, tmp_path, seed=None):
-    """The script of docs/lab.md in Python: ask, `codesign episode` per row, tell, until finished."""
+def episode_command(scenario, row, out):
+    """The rig of docs/lab.md: `codesign episode` at the asked row; its summary.json."""
+    ran = cli("episode", scenario, "--out", out, *[a for s in rig_settings(row) for a in ("--set", s)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert ran.returncode == (0 if summary["status"] == "ok" else 1), ran.stderr
+    return summary
+
+
+def api_episode(scenario, row, out):
+    """The same rig through the Python API (codesign.run_episode writes the same summary.json)."""
+    codesign.run_episode(scenario, out=out, **dict(s.split("=", 1) for s in rig_settings(row)))
+    return json.loads((out / "summary.json").read_text())
+
+
+def drive_with_episode_command(scenario, run_dir, tmp_path, seed=None, rig=episode_command, rigs=None):
+    """The script of docs/lab.md in Python: ask, an episode per row (two rigs: two at a time), tell,
+    until finished."""
     start = ["ask", scenario, "--out", run_dir] + (["--seed", seed] if seed is not None else [])
     asked = cli(*start)
     while True:
@@ -81,13 +97,10 @@ def drive_with_episode_command(scenario, run_dir, tmp_path, seed=None):
         batch = last
         with open(batch, newline="") as fh:
             rows = list(csv.DictReader(fh))
-        told = []
-        for row in rows:
-            out = tmp_path / "episodes" / row["id"]
-            ran = cli("episode", scenario, "--out", out, *[a for s in rig_settings(row) for a in ("--set", s)])
-            summary = json.loads((out / "summary.json").read_text())
-            assert ran.returncode == (0 if summary["status"] == "ok" else 1), ran.stderr
-            told.append(told_row(row, summary))
+        outs = [tmp_path / "episodes" / row["id"] for row in rows]
+        with (rigs or ThreadPoolExecutor)(2) as pool:
+            told = [told_row(row, summary) for row, summary in
+                    zip(rows, pool.map(rig, [scenario] * len(rows), rows, outs))]
         told_path = tmp_path / f"told-{rows[0]['id']}.csv"
         with open(told_path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in told for k in r)))
@@ -107,20 +120,30 @@ def same_result(a, b):
 @pytest.mark.slow
 def test_an_ask_tell_study_with_codesign_episode_as_the_rig_ends_where_codesign_run_does(damper, damper_run,
                                                                                          tmp_path):
+    """The script of docs/lab.md (bash and jq; where jq is missing, the same loop in Python)."""
     run_dir = tmp_path / "lab"
-    finished = drive_with_episode_command(damper, run_dir, tmp_path)
+    if shutil.which("jq"):
+        text = (REPO / "docs" / "lab.md").read_text()
+        script = tmp_path / "lab.sh"
+        script.write_text(text.split("```bash\n", 1)[1].split("```", 1)[0])
+        env = dict(os.environ, PATH=f"{pathlib.Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+        done = subprocess.run(["bash", script, damper, run_dir], capture_output=True, text=True, env=env,
+                              timeout=900)
+        assert done.returncode == 0, done.stderr
+        assert (run_dir / "report.html").is_file()
+    else:
+        drive_with_episode_command(damper, run_dir, tmp_path)
     result = json.loads((run_dir / "result.json").read_text())
     same_result(result, damper_run)
     assert "table16" in result and result["best"]["plant"] == damper_run["best"]["plant"]
-    assert sorted(p.name for p in run_dir.glob("batch-*.csv")) == [f"batch-{k}.csv" for k in range(1, 6)]
-    assert "best design: c = " in finished.stdout
+    asked = sorted(p.name for p in run_dir.glob("batch-*.csv") if not p.stem.endswith("-told"))  # the script's
+    assert asked == [f"batch-{k}.csv" for k in range(1, 6)]
     again = cli("ask", run_dir)  # an ended study writes no batch
     assert again.returncode == 0 and again.stdout.strip().splitlines()[-1].startswith("study finished")
+    assert "best design: c = " in again.stdout
     assert not (run_dir / "batch-6.csv").exists()
-    # report and export read it as any study
-    exported = cli("export", run_dir, "--format", "json")
+    exported = cli("export", run_dir, "--format", "json")  # export reads it as any study
     assert exported.returncode == 0, exported.stderr
-    assert codesign.open_run(run_dir).best_design == codesign.open_run(run_dir).best_design
 
 
 def asked_rows(study):
@@ -238,8 +261,9 @@ def test_set_inner_settings_and_inner_off_reach_the_episode():
 def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(quick_study, tmp_path):
     """The quick study (RGP-C in every episode; `codesign run` of it is the
     session's quick_study): the rig must run the asked adapter seed, and the
-    Table 16 rows at fixed parameters (inner=off)."""
-    drive_with_episode_command("quick", tmp_path / "lab", tmp_path)
+    Table 16 rows at fixed parameters (inner=off).  Its rig is codesign.run_episode in two worker
+    processes (a BAT `codesign episode` spends 2 s of its 6 importing)."""
+    drive_with_episode_command("quick", tmp_path / "lab", tmp_path, rig=api_episode, rigs=ProcessPoolExecutor)
     expected = quick_study.result
     result = json.loads((tmp_path / "lab" / "result.json").read_text())
     same_result(result, expected)
@@ -260,16 +284,3 @@ def test_ask_and_tell_wait_for_no_one_a_directory_in_use_is_one_line(asked, tmp_
     finally:
         holder.close()
     assert study.ask().ids == ["1-1", "1-2", "1-3"]
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(shutil.which("jq") is None, reason="the script of docs/lab.md needs jq")
-def test_the_ask_tell_script_of_docs_lab_md_ends_where_codesign_run_does(damper, damper_run, tmp_path):
-    text = (REPO / "docs" / "lab.md").read_text()
-    script = tmp_path / "lab.sh"
-    script.write_text(text.split("```bash\n", 1)[1].split("```", 1)[0])
-    env = dict(os.environ, PATH=f"{pathlib.Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-    done = subprocess.run(["bash", script, damper, tmp_path / "lab"], capture_output=True, text=True, env=env,
-                          timeout=900)
-    assert done.returncode == 0, done.stderr
-    same_result(json.loads((tmp_path / "lab" / "result.json").read_text()), damper_run)

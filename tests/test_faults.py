@@ -71,9 +71,9 @@ def uninterrupted(scenario_path, tmp_path_factory):
     return run(scenario_path, tmp_path_factory.mktemp("clean") / "run").result
 
 
-def cli(*args, cwd=None, timeout=600):
+def cli(*args, cwd=None, timeout=600, env=None):
     return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+                          timeout=timeout, cwd=cwd, env=env)
 
 
 class FlakyExecutor(SerialExecutor):
@@ -202,7 +202,7 @@ def test_resume_reruns_a_crashed_episode_that_has_attempts_left(scenario_path, t
 def test_a_worker_killed_by_a_signal_mid_episode_changes_nothing(tmp_path):
     """A real SIGKILL of a LocalExecutor worker while it runs an episode."""
     path = tmp_path / "damper.toml"  # episodes long enough to be caught running
-    path.write_text(STUDY.format(fmu=build("oscillator"), duration=1200.0))
+    path.write_text(STUDY.format(fmu=build("oscillator"), duration=600.0))
     expected = run(path, tmp_path / "serial").result
     killed = []
 
@@ -434,7 +434,9 @@ def test_an_unusable_output_or_option_is_one_line_and_leaves_nothing_behind(scen
 
 @pytest.mark.slow
 def test_an_unreachable_dask_scheduler_is_one_line_and_leaves_no_store(scenario_path, tmp_path):
-    proc = cli("run", scenario_path, "--out", tmp_path / "run", "--dask", "tcp://127.0.0.1:9", timeout=120)
+    # Dask's own connect timeout (30 s by default), shortened through Dask's configuration
+    quick = dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s")
+    proc = cli("run", scenario_path, "--out", tmp_path / "run", "--dask", "tcp://127.0.0.1:9", timeout=120, env=quick)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and len(lines) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in \
         lines[0], proc.stderr

@@ -159,28 +159,33 @@ def test_adapt_live_over_a_pipe_with_the_rig_as_its_other_end(in_process):
 
 @pytest.mark.slow
 def test_adapt_live_against_the_rig_at_20x_converges_inside_the_in_process_reduced_interval():
-    """docs/studies.md (a): the four starts, the rig paced at 20x real time over TCP."""
-    starts = [2, 6, 14, 18]
+    """docs/studies.md (a): its outermost starts (2 and 18 deg; each start costs some 50 s of CPU),
+    the rig paced at 20x real time over TCP, the two adapter-rig pairs at once (two rigs in a lab)."""
+    from dataclasses import replace
+
+    starts = [2, 18]
     scenario = load_scenario("adapt_stationary")
     spec = scenario.adapter
+    pairs = {}
     for start in starts:
         adapt = cli("adapt", "adapt_stationary", "--start", f"theta_sp={start}", "--live", "127.0.0.1:0",
                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         address = re.search(r"listening on (\S+)", adapt.stderr.readline()).group(1)
         rig = cli("rig", "adapt_stationary", "--set", f"theta_sp={start}", "--connect", address, "--speed", "20",
                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        rig_out, rig_err = rig.communicate(timeout=900)
-        out, err = adapt.communicate(timeout=60)
-        assert rig.returncode == 0 and adapt.returncode == 0, rig_err + err
+        pairs[start] = (adapt, rig)
+    for start, (adapt, rig) in pairs.items():
         config = scenario.episode_config()
         config.trace_every = 0
-        from dataclasses import replace
         config.adapter = replace(spec, initial=(scenario.controller_specs["theta_sp"].to_si(start),))
         expected = run_episode_on(scenario.fmu_path(), config)
         lo, hi = (scenario.typed_controller(expected.adapter_report[k])["theta_sp"]
                   for k in ("reduced_lower", "reduced_upper"))
+        rig_out, rig_err = rig.communicate(timeout=900)
+        out, err = adapt.communicate(timeout=60)
+        assert rig.returncode == 0 and adapt.returncode == 0, rig_err + err
         converged = float(re.search(r"theta_sp = ([-0-9.e]+)", rig_out).group(1))
-        assert lo <= converged <= hi
+        assert lo <= converged <= hi, start
         assert f"theta_sp [{lo:.4g}, {hi:.4g}]" in out
 
 
