@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 
+from .declared import describe_declared
 from .errors import CodesignError, FMUError, ScenarioError
 from .expression import ExpressionError, compile_expression, parse_objective
 from .inner import STRATEGIES as INNER_STRATEGIES
@@ -65,7 +66,9 @@ class Binder:
                 f"evaluation window [{start:g}, {end:g}] s must lie inside the episode [0, {d.duration:g}] s{hint}"))
         scenario.window, scenario.objective = (start, end), label
         desc = self.guard(self.describe, scenario)
-        if desc is not None:
+        if d.external:
+            self.declared_nominal(scenario, desc)
+        elif desc is not None:
             self.guard(self.check_interface, scenario, desc)
             for name, (where, target, unit) in d.plant_map.items():
                 if self.guard(self.plant_ref, desc, where, name, None) is None:
@@ -74,7 +77,7 @@ class Binder:
         if bound is not None:
             scenario.control, scenario.controller_specs, scenario.controller = bound
         if desc is not None:
-            if d.expression is not None and scenario.control is not None:
+            if d.expression is not None and scenario.control is not None and not d.external:
                 self.guard(self.build_objective, scenario, desc)
             if scenario.control is not None:
                 self.guard(case.check_interface, scenario, self, desc)
@@ -99,10 +102,20 @@ class Binder:
             self.errors.append(ScenarioError(self.source, "outer", "a [design] table needs an [outer] loop "
                                              "(strategy = 'gp_bo' or 'g_optimal')"))
     def describe(self, scenario):
+        if self.draft.external:  # no FMU: the scenario's own declarations (codesign.declared)
+            return describe_declared(self.source, self.draft.declared)
         try:
             return describe_fmu(scenario.fmu_path())
         except CodesignError as exc:
             raise ScenarioError(self.source, "plant.fmu", str(exc)) from None
+
+    def declared_nominal(self, scenario, desc):
+        """An external plant's nominal design: every declared parameter at its start."""
+        for name, info in desc.variables.items():
+            if info.causality == "parameter":
+                ref = desc.resolve(name)
+                scenario.plant[name] = info.start
+                scenario.plant_units[name] = (ref.unit.name, ref.unit.factor)
 
     def check_interface(self, scenario, desc):
         d = self.draft
@@ -211,7 +224,8 @@ class Binder:
             lo = "-inf" if info.min is None else f"{unit.from_internal(unit.from_fmu(info.min)):g}"
             hi = "inf" if info.max is None else f"{unit.from_internal(unit.from_fmu(info.max)):g}"
             shown = "" if unit.name in ("", "1") else f" {unit.name}"  # dimensionless: no unit
-            raise ScenarioError(self.source, where, f"{value:g}{shown} is outside the FMU's declared range "
+            owner = "the declared range" if self.draft.external else "the FMU's declared range"
+            raise ScenarioError(self.source, where, f"{value:g}{shown} is outside {owner} "
                                 f"[{lo}, {hi}]{shown}")
         return q
 

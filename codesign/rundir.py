@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass, field
 
 from . import __version__
+from .declared import EXTERNAL
 from .errors import CodesignError
 from .scenario import Scenario, load_scenario
 from .store import Store
@@ -60,11 +61,13 @@ def create_run(scenario, run_dir) -> Store:
     study or another process holds its lock).  The store is returned open,
     holding the directory's lock."""
     source = pathlib.Path(scenario.source)
-    fmu = scenario.fmu if scenario.fmu.startswith("bundled:") else str(pathlib.Path(scenario.fmu).resolve())
-    # absolute paths: a resume may run from another directory
+    if scenario.external:  # no FMU: the declarations are in the scenario text
+        fmu, sha = scenario.fmu, None
+    else:  # absolute paths: a resume may run from another directory
+        fmu = scenario.fmu if scenario.fmu.startswith("bundled:") else str(pathlib.Path(scenario.fmu).resolve())
+        sha = file_sha256(scenario.fmu_path())
     meta = dict(scenario_text=scenario.text, scenario_source=str(source.resolve()) if source.is_file() else
-                scenario.source, overrides=scenario.overrides, fmu=fmu,
-                fmu_sha256=file_sha256(scenario.fmu_path()), seed=scenario.outer.seed,
+                scenario.source, overrides=scenario.overrides, fmu=fmu, fmu_sha256=sha, seed=scenario.outer.seed,
                 codesign_version=__version__, started=time.time())
     return Store(run_dir, create=True, meta=meta)
 
@@ -224,7 +227,16 @@ def load_run(run_dir, exclusive=False) -> StudyRun:
 def _scenario_as_run(run):
     """Sets run.scenario and run.fmu_path, or says why not (scenario_error, fmu_problem, notes)."""
     meta, result = run.meta, run.result or {}
-    stored = meta.get("fmu")  # "bundled:bat" or an absolute path
+    stored = meta.get("fmu")  # "bundled:bat", "external" or an absolute path
+    if stored == EXTERNAL:  # declared in the scenario: nothing to find, and no episode to rerun here
+        run.scenario = _stored_scenario(run, None)
+        if run.scenario_error is not None:
+            run.notes.append(f"the stored scenario no longer loads ({run.scenario_error}); only the tables and the "
+                             "Pareto fronts are shown")
+        else:
+            run.notes.append("the plant is external (its episodes ran on the rig): no episode is rerun, so the "
+                             "figures that need traces are left out")
+        return
     stored_path = pathlib.Path(stored) if stored and not stored.startswith("bundled:") else None
     want = meta.get("fmu_sha256") or result.get("fmu_sha256")
     candidates = [pathlib.Path(result["fmu"])] if result.get("fmu") else []

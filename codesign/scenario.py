@@ -23,6 +23,7 @@ except ModuleNotFoundError:  # Python 3.10
 from .binding import Binder
 from .bundled import scenario_path
 from .cases import case_of
+from .declared import EXTERNAL
 from .errors import ScenarioError
 from .schema import BUNDLED_BAT, Reader
 from .specs import AdapterSpec, DesignSpace, EpisodeConfig, ObjectiveSpec, OuterSpec, PlantSpec
@@ -93,7 +94,18 @@ class Scenario:
     def controller_unit(self, name: str) -> str:
         return self.controller_specs[name].unit
 
+    @property
+    def external(self) -> bool:
+        """An external plant (``[plant] external = true``): declared, not an FMU; no episode runs here."""
+        return self.fmu == EXTERNAL
+
     def fmu_path(self) -> pathlib.Path:
+        """The FMU's file; for an external plant the ScenarioError that says
+        what to use instead (every command that simulates asks this first)."""
+        if self.external:
+            raise ScenarioError(self.source, "plant.external", "the plant is external, with no FMU to simulate: "
+                                "drive its study with `codesign ask` and `codesign tell`, its inner loop with "
+                                "`codesign adapt --live` (docs/lab.md)")
         if self.fmu == BUNDLED_BAT:
             from .fmubuild import build_fmu
             return build_fmu("bat")

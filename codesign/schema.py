@@ -18,11 +18,13 @@ except ModuleNotFoundError:  # Python 3.10
 from dataclasses import dataclass, field
 
 from .cases import CASES, case_for_scenario
+from .declared import CAUSALITIES, DECLARATION_KEYS, EXTERNAL, Declaration
 from .errors import ScenarioError
 from .inner import STRATEGIES as INNER_STRATEGIES
 from .outer import STRATEGIES as OUTER_STRATEGIES
 from .sense import SENSES
 from .specs import INTEGRATORS, INTERFACES, OuterSpec
+from .units import declared_unit
 
 __all__ = ["Reader", "Draft", "OUTER_FIELDS", "BUNDLED_BAT", "number", "unknown_name"]
 
@@ -83,6 +85,9 @@ class Draft:
     case_draft: object
     name: str
     fmu: str = BUNDLED_BAT
+    fmu_where: str | None = None  # the field that named the FMU (plant.fmu, --fmu)
+    external: bool = False        # [plant] external = true: no FMU, the plant is declared (codesign.declared)
+    declared: dict = field(default_factory=dict)      # name -> Declaration of [plant.variables]
     dt: float = 0.025
     dt_where: str | None = None   # the field that set dt (None: the default)
     outer_given: bool = False     # an [outer] table was read, even one with mistakes
@@ -179,7 +184,8 @@ class Reader:
             else:
                 self.errors.append(ScenarioError(self.source, "name", "expected a string"))
         self.read_plant(self.guard(self.section, data, "plant", {"fmu", "parameters", "map", "interface",
-                                                                  "integrator", "tolerance"}) or {})
+                                                                  "integrator", "tolerance", "external",
+                                                                  "variables"}) or {})
         case.read(d.case_draft, data, self)
         for other in others:  # another case's tables
             for key in other.tables:
@@ -229,6 +235,27 @@ class Reader:
             self.guard(self.read_outer, outer)
 
     def read_plant(self, plant):
+        if "external" in plant:
+            if isinstance(plant["external"], bool):
+                self.draft.external = plant["external"]
+            else:
+                self.errors.append(ScenarioError(self.source, "plant.external", "expected true or false"))
+        if self.draft.external:
+            self.draft.fmu = EXTERNAL
+            for key in ("fmu", "interface", "integrator", "tolerance", "map"):
+                if key in plant:
+                    self.errors.append(ScenarioError(self.source, f"plant.{key}", f"an external plant has no FMU "
+                                                     f"({key} is an FMU's): leave out {key}, or external = true"))
+            plant = {k: v for k, v in plant.items() if k not in ("fmu", "interface", "integrator", "tolerance", "map")}
+        variables = self.guard(self.section, plant, "variables", None, "plant.variables") or {}
+        if variables and not self.draft.external:
+            self.errors.append(ScenarioError(self.source, "plant.variables", "declared variables are an external "
+                                             "plant's ([plant] external = true); an FMU declares its own"))
+        elif self.draft.external:
+            for name, table in variables.items():
+                declaration = self.guard(self.declaration, f"plant.variables.{name}", name, table, CAUSALITIES)
+                if declaration is not None:
+                    self.draft.declared[name] = declaration
         if "fmu" in plant:
             self.guard(self.set_fmu, plant["fmu"])
         for key in ("interface", "integrator", "tolerance"):
@@ -277,7 +304,65 @@ class Reader:
         numbers = [self.number(f"{where}[{i + 1}]", v) for i, v in enumerate(value)]
         return numbers, (len(numbers),)
 
+    def declaration(self, where, name, table, causalities=("parameter",)):
+        """One declared variable of an external plant (codesign.declared):
+        a table of unit, start, min and max (an output: unit only) and an
+        optional description; every mistake of it is kept."""
+        if not isinstance(table, dict):
+            raise ScenarioError(self.source, where, "expected a table { unit = \"...\", start = ..., min = ..., "
+                                "max = ..., description = \"...\" }")
+        allowed = DECLARATION_KEYS if len(causalities) > 1 else tuple(k for k in DECLARATION_KEYS if k != "causality")
+        mistakes = [self.unknown(f"{where}.{k}", k, allowed) for k in table if k not in allowed]
+        causality = table.get("causality", "parameter")
+        if causality not in causalities:
+            mistakes.append(ScenarioError(self.source, f"{where}.causality",
+                                          f"{causality!r} is not one of {', '.join(causalities)}"))
+        unit = None
+        if "unit" not in table:
+            mistakes.append(ScenarioError(self.source, f"{where}.unit", "missing: the unit its values are typed "
+                                          "in (\"1\" for none)"))
+        elif not isinstance(table["unit"], str):
+            mistakes.append(ScenarioError(self.source, f"{where}.unit", "expected a unit name (a string)"))
+        else:
+            try:
+                unit = declared_unit(table["unit"].strip())
+            except ValueError as exc:
+                mistakes.append(ScenarioError(self.source, f"{where}.unit", str(exc)))
+        description = table.get("description", "")
+        if not isinstance(description, str):
+            mistakes.append(ScenarioError(self.source, f"{where}.description", "expected a string"))
+        values = {}
+        keys = ("start", "min", "max") if causality != "output" else ()
+        for key in keys:
+            if key not in table:
+                what = "the nominal value" if key == "start" else f"the {'lower' if key == 'min' else 'upper'} bound"
+                mistakes.append(ScenarioError(self.source, f"{where}.{key}", f"missing: {what} of {name}"))
+                continue
+            try:
+                values[key] = self.number(f"{where}.{key}", table[key])
+            except ScenarioError as exc:
+                mistakes.extend(exc.errors)
+        if causality == "output":
+            for key in ("start", "min", "max"):
+                if key in table:
+                    mistakes.append(ScenarioError(self.source, f"{where}.{key}", "an output is measured: it has a "
+                                                  "unit and a description only"))
+        lo, hi, x0 = values.get("min"), values.get("max"), values.get("start")
+        if lo is not None and hi is not None and not lo < hi:
+            mistakes.append(ScenarioError(self.source, f"{where}.min", f"lower bound {lo:g} must be below the upper "
+                                          f"bound {hi:g}"))
+        elif x0 is not None and lo is not None and hi is not None and not lo <= x0 <= hi:
+            mistakes.append(ScenarioError(self.source, f"{where}.start", f"nominal value {x0:g} lies outside "
+                                          f"[{lo:g}, {hi:g}]"))
+        if mistakes:
+            first, *more = mistakes
+            raise ScenarioError(first.source, first.field, first.reason, more)
+        return Declaration(name, where, unit, x0, lo, hi, description, causality)
+
     def set_fmu(self, fmu, where="plant.fmu", base=None):
+        self.draft.fmu_where = where
+        if self.draft.external:
+            raise ScenarioError(self.source, where, "the plant is external (plant.external = true): it has no FMU")
         if not isinstance(fmu, str):
             raise ScenarioError(self.source, where, "expected a path or 'bundled:bat'")
         if fmu != BUNDLED_BAT:

@@ -75,7 +75,7 @@ def resume_study(run_dir):
     try:
         if run.scenario is None:
             raise run.scenario_error
-        if run.fmu_path is None:
+        if run.fmu_path is None and not run.scenario.external:  # an external plant has none: its episodes are told
             raise StudyError(f"{run_dir}: {run.fmu_problem}; its stored episodes would not be comparable with new "
                              "ones: start a new study instead")
     except BaseException:
@@ -450,14 +450,15 @@ def _nominal_point(scenario):
     parameters (else the FMU's start values) and controller values."""
     from .modeldesc import read_variables
 
-    variables = read_variables(scenario.fmu_path())
+    variables = None
     point = []
     for name, kind in zip(scenario.design.names, scenario.design.kinds):
         if kind == "controller":
             point.append(scenario.controller[name])
-        elif name in scenario.plant:
+        elif name in scenario.plant:  # an external plant's are all here: its declared starts
             point.append(scenario.plant[name])
         else:
+            variables = variables or read_variables(scenario.fmu_path())
             point.append(variables[name].start)
     return point
 
@@ -478,7 +479,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     space = scenario.design
     totals = store.totals()
     out = {"status": status, "reason": reason, "name": scenario.name, "scenario": scenario.source,
-           "fmu": str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
+           "fmu": scenario.fmu if scenario.external else str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
            "objective": {"kind": scenario.objective, "sense": scenario.sense},
            "strategy": {"outer": scenario.outer.strategy, "inner": scenario.adapter.kind if scenario.adapter else None},
            "seed": scenario.outer.seed, "design_variables": _design_variables(space),

@@ -28,7 +28,7 @@ import re
 from dataclasses import dataclass
 
 __all__ = ["UnitDef", "TypedUnit", "unit_table", "si_name", "typed_unit", "internal_unit", "parse_unit", "unit_product",
-           "unit_ratio", "DEG", "BASE", "DERIVED"]
+           "unit_ratio", "declared_unit", "SCALED_UNITS", "DEG", "BASE", "DERIVED"]
 
 DEG = math.pi / 180.0
 #: The SI base units, in the order of FMI's BaseUnit exponents (and of every exponent tuple here).
@@ -37,6 +37,10 @@ BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 DERIVED = {"N": {"kg": 1, "m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3},
            "Pa": {"kg": 1, "m": -1, "s": -2}, "Hz": {"s": -1}}
 ANGLE = (0, 0, 0, 0, 0, 0, 0, 1)
+#: Units an external plant's declarations may use besides SI expressions: name -> (SI unit, SI per unit)
+SCALED_UNITS = {"mm": ("m", 1e-3), "cm": ("m", 1e-2), "km": ("m", 1e3), "g": ("kg", 1e-3), "deg": ("rad", DEG),
+                "ms": ("s", 1e-3), "min": ("s", 60.0), "h": ("s", 3600.0), "kN": ("N", 1e3), "kW": ("W", 1e3),
+                "kPa": ("Pa", 1e3), "bar": ("Pa", 1e5), "rpm": ("rad/s", 2 * math.pi / 60), "L": ("m3", 1e-3)}
 
 
 @dataclass(frozen=True)
@@ -272,3 +276,20 @@ def parse_unit(text: str) -> dict:
     if pos != len(tokens):
         raise ValueError(f"unit {text!r}: unexpected {tokens[pos]!r}")
     return result
+
+
+def declared_unit(text: str) -> UnitDef:
+    """The unit an external plant's declaration types its values in
+    (codesign.declared): ``SI = factor * value``.  "" and "1" are
+    dimensionless; SCALED_UNITS (mm, deg, ...) or an SI expression of
+    :func:`parse_unit`.  ValueError names the choices for anything else."""
+    if text in ("", "1"):
+        return UnitDef(text, (0,) * len(BASE))
+    si, factor = SCALED_UNITS.get(text, (text, 1.0))
+    try:
+        exponents = parse_unit(si)
+    except ValueError:
+        raise ValueError(f"unknown unit {text!r}: use an SI expression (kg, m, s, A, K, mol, cd, rad, N, J, W, Pa, "
+                         f"Hz with . / and exponents, e.g. m/s2), 1 for none, or one of "
+                         f"{', '.join(SCALED_UNITS)}") from None
+    return UnitDef(text, tuple(exponents.get(b, 0) for b in BASE), factor)

@@ -6,12 +6,13 @@ here and an entry in CASES; the core does not change (docs/architecture.md).
 """
 from .base import Case, LoopParts
 from .bat import BatFlight
+from .external import ExternalCase
 from .generic import GenericCase
 
 __all__ = ["Case", "LoopParts", "CASES", "case_for_scenario", "case_of"]
 
 #: in the order they are asked to claim a scenario; the last claims what the others leave
-CASES = {case.name: case for case in (GenericCase(), BatFlight())}
+CASES = {case.name: case for case in (ExternalCase(), GenericCase(), BatFlight())}
 
 
 def case_for_scenario(data: dict) -> Case:
