@@ -106,7 +106,7 @@ class AskTellStudy:
     def start(cls, scenario, run_dir, seed=None) -> "AskTellStudy":
         """Creates the run directory of a new study of ``scenario`` (a
         Scenario; StoreError if ``run_dir`` holds a study)."""
-        start_study(scenario, run_dir, seed=seed).close()
+        start_study(scenario, run_dir, seed=seed, told=True).close()
         return cls(run_dir)
 
     # -- the walk --------------------------------------------------------
@@ -114,7 +114,7 @@ class AskTellStudy:
         """Opens the store, walks the study to its first stage that needs
         episodes and calls ``act(study, stage)`` (stage None: the study has
         ended; result.json is written first)."""
-        store, scenario = resume_study(self.run_dir)
+        store, scenario = resume_study(self.run_dir, told=True)
         try:
             study = Study(store, scenario)
             walk = study.stages()

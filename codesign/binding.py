@@ -67,6 +67,7 @@ class Binder:
         scenario.window, scenario.objective = (start, end), label
         desc = self.guard(self.describe, scenario)
         if d.external:
+            scenario.declared = desc
             self.declared_nominal(scenario, desc)
         elif desc is not None:
             self.guard(self.check_interface, scenario, desc)

@@ -19,9 +19,10 @@ from dataclasses import dataclass, field
 
 from .modeldesc import FMUDescription, VariableInfo
 from .specs import ParameterSpec
-from .units import UnitDef, si_name
+from .units import BASE, UnitDef, si_name
 
-__all__ = ["EXTERNAL", "Declaration", "DeclaredPlant", "describe_declared", "DECLARATION_KEYS", "CAUSALITIES"]
+__all__ = ["EXTERNAL", "Declaration", "DeclaredPlant", "describe_declared", "DECLARATION_KEYS", "CAUSALITIES",
+           "declared_info"]
 
 #: Scenario.fmu of an external plant
 EXTERNAL = "external"
@@ -87,3 +88,14 @@ def describe_declared(source, declarations) -> DeclaredPlant:
             declared_max=None if d.max is None else repr(to_si(d.max)))
         typed[d.name] = d.unit.name if si else None
     return DeclaredPlant(pathlib.Path(str(source)), None, 0, variables, units, (), {}, (), typed)
+
+
+def declared_info(desc: DeclaredPlant, model_name: str):
+    """What the declarations give in place of ``codesign inspect``'s
+    FMUInfo (the exports read units and variables from it)."""
+    from .fmuinfo import FMUInfo
+
+    units = {name: {"base": {k: e for k, e in zip(BASE, u.exponents) if e}, "factor": u.factor, "offset": u.offset,
+                    "display_units": []} for name, u in desc.units.items()}
+    return FMUInfo(EXTERNAL, "", model_name, "an external plant (declared in its scenario)", None, None, None, {}, [],
+                   [], "", False, {}, units, list(desc.variables.values()))

@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, field
 
 from . import __version__
 from .cases import case_of
+from .declared import EXTERNAL, declared_info
 from .episode import make_objective
 from .errors import CodesignError
 from .rundir import RESULT_NAME, file_sha256, load_run
@@ -56,6 +57,10 @@ log = logging.getLogger(__name__)
 
 FORMATS = ("ssv", "ssp", "json", "csv", "mat", "modelica")
 EXTENSIONS = {"ssv": ".ssv", "ssp": ".ssp", "json": ".json", "csv": ".csv", "mat": ".mat", "modelica": ".mo"}
+#: the formats that need an FMU's variables, and why
+FMU_FORMATS = {"ssv": "an SSP parameter set binds the FMU's variables by name",
+               "ssp": "an SSP archive holds the FMU itself",
+               "modelica": "a Modelica modifier modifies the FMU's model"}
 KINDS = ("plant", "controller")  # and the case's own (codesign.cases: the BAT's "flow")
 
 NS = {"ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
@@ -118,6 +123,7 @@ class Export:
     warnings: list = field(default_factory=list)
     arrays: dict = field(default_factory=dict)  # FMI 3.0 array -> {"shape", "start" (FMU units) or None}
     kinds: tuple = KINDS  # the kinds of parameter exported: plant, controller and the case's own
+    external: bool = False  # an external plant's (declared, no FMU): the formats that bind an FMU are refused
 
     @property
     def parameter_sets(self) -> tuple:
@@ -149,10 +155,10 @@ def _load_run(run_dir: pathlib.Path):
         if not result.get("best"):
             raise ExportError(f"{run_dir}: the study has no best design to export (status {result.get('status')}: "
                               f"{result.get('reason', '')})")
-        if run.fmu_path is None:
-            raise ExportError(f"{run_dir}: {run.fmu_problem}: its values would not belong to that FMU")
         if run.scenario is None:
             raise run.scenario_error
+        if run.fmu_path is None and not run.scenario.external:
+            raise ExportError(f"{run_dir}: {run.fmu_problem}: its values would not belong to that FMU")
     return result, run.scenario, run.fmu_path
 
 
@@ -342,8 +348,15 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     run_dir = pathlib.Path(run_dir)
     result, scenario, fmu_path = _load_run(run_dir)
     best = result["best"]
-    info = read_fmu_info(fmu_path)
-    desc = _describe(run_dir, fmu_path)
+    if scenario.external:  # the declarations stand for the model description
+        if scale is not None:
+            raise ExportError(f"{run_dir}: --scale: the plant is external (no FMU): the similarity laws of "
+                              "dissertation section 2.4 scale the bundled BAT's parameters; export without --scale")
+        fmu_path, desc = pathlib.Path(EXTERNAL), scenario.declared
+        info = declared_info(desc, scenario.name)
+    else:
+        info = read_fmu_info(fmu_path)
+        desc = _describe(run_dir, fmu_path)
     arrays = {}
     entries = _plant_entries(run_dir, fmu_path, desc, info, scenario, best, scale, arrays)
 
@@ -443,7 +456,8 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         "scenario": result.get("scenario", scenario.source),
         "scenario_sha256": hashlib.sha256(text.encode()).hexdigest(),
         "overrides": getattr(scenario, "overrides", None) or None,
-        "fmu": str(fmu_path), "fmu_sha256": result.get("fmu_sha256") or file_sha256(fmu_path),
+        "fmu": str(fmu_path), "fmu_sha256": result.get("fmu_sha256") or (
+            None if scenario.external else file_sha256(fmu_path)),
         "model_name": info.model_name, "fmi_version": info.fmi_version, "study_status": result.get("status"),
         "study_finished": result.get("finished"), "study_codesign_version": result.get("codesign_version"),
         "seed": result.get("seed"), "strategy": result.get("strategy"),
@@ -454,7 +468,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     }
     kinds = (*KINDS, *(kind for kind, _, _ in case_of(scenario.control).exported_tables(scenario.control)))
     return Export(result.get("name", scenario.name), info.model_name or "Model", fmu_path, info, entries, objective,
-                  provenance, L, warnings, arrays, kinds)
+                  provenance, L, warnings, arrays, kinds, scenario.external)
 
 
 def _objective(result, scenario) -> dict:
@@ -548,7 +562,11 @@ def check_format(export: Export, fmt: str, path) -> None:
     """Raises ExportError when the format cannot hold the export: an FMI
     3.0 array element in an SSP parameter set (SSP 1.0 binds scalar
     variables by name), a MAT or Modelica file (which set whole arrays) of
-    an array whose other elements have no start values."""
+    an array whose other elements have no start values; for an external
+    plant, the formats that bind an FMU (SSV, SSP, Modelica)."""
+    if export.external and fmt in FMU_FORMATS:
+        raise ExportError(f"{path}: --format {fmt}: the plant is external (no FMU): {FMU_FORMATS[fmt]}; export it "
+                          "with --format json, csv or mat")
     if fmt in ("ssv", "ssp"):
         for e in export.of("plant"):
             if e.array is not None:

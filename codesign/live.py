@@ -137,8 +137,11 @@ class LiveAdapter:
             config.adapter = replace(config.adapter, initial=tuple(initial[n] for n in config.adapter.names))
         case = case_of(config.control)
         spec = config.plant_spec
-        fmu = scenario.fmu_path()
-        self.outputs = case.plant_outputs(config, lambda names: available_outputs(fmu, names, spec))
+        if scenario.external:  # the declared outputs: every one is the rig's
+            self.outputs = case.plant_outputs(config, lambda names: tuple(names))
+        else:
+            fmu = scenario.fmu_path()
+            self.outputs = case.plant_outputs(config, lambda names: available_outputs(fmu, names, spec))
         parts = self.parts = case.loop(SignalPlant(self.outputs, case.plant_inputs(config.control)), config)
         self.objective = parts.objective
         self.inner = Adaptation(config, parts.objective.sense, parts.controller, parts.output_index)
@@ -171,6 +174,9 @@ class LiveAdapter:
                 raise LiveError(f"y.{n}: expected a finite number, got {v!r}")
             values.append(float(v))
         j = message.get("j")
+        if j is None and self.parts.index_of is None:
+            raise LiveError("j: missing: the index is measured on the rig (an external plant): send j with every "
+                            "sample")
         if j is not None and (isinstance(j, bool) or not isinstance(j, (int, float)) or not math.isfinite(j)):
             raise LiveError(f"j: expected a finite number, got {j!r}")
         u = message.get("u")

@@ -58,6 +58,7 @@ class Scenario:
     control: object = None  # the case's setup (FlightSetup or ControlSpec)
     objective_spec: ObjectiveSpec | None = None  # an expression objective, or None
     controller_specs: dict = field(default_factory=dict)  # name -> ParameterSpec
+    declared: object = None  # an external plant's declarations (codesign.declared.DeclaredPlant), or None
 
     @property
     def sense(self) -> str:

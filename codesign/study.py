@@ -59,8 +59,12 @@ class StudyResult:
     path: pathlib.Path
 
 
-def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
-    """Creates the run directory's store for a new study of ``scenario``."""
+def start_study(scenario: Scenario, run_dir, seed=None, told=False) -> Store:
+    """Creates the run directory's store for a new study of ``scenario``;
+    ``told``: its episodes are run elsewhere and told (ask/tell), as an
+    external plant's must be."""
+    if scenario.external and not told:
+        scenario.fmu_path()  # the ScenarioError saying to use ask/tell, before anything is made
     if scenario.outer is None or scenario.design is None:
         raise StudyError(f"{scenario.source}: no study to run: the scenario needs [design] and [outer] tables "
                          "(docs/scenarios.md); `codesign episode` runs a single episode")
@@ -69,12 +73,15 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
     return create_run(scenario, run_dir)
 
 
-def resume_study(run_dir):
-    """Opens a stopped study: (store, scenario as it was run)."""
+def resume_study(run_dir, told=False):
+    """Opens a stopped study: (store, scenario as it was run); ``told`` as
+    for :func:`start_study`."""
     run = load_run(run_dir, exclusive=True)
     try:
         if run.scenario is None:
             raise run.scenario_error
+        if run.scenario.external and not told:
+            run.scenario.fmu_path()  # the ScenarioError: an external plant's study goes on by ask/tell
         if run.fmu_path is None and not run.scenario.external:  # an external plant has none: its episodes are told
             raise StudyError(f"{run_dir}: {run.fmu_problem}; its stored episodes would not be comparable with new "
                              "ones: start a new study instead")
