@@ -37,7 +37,7 @@ class Binder:
         self.errors, self.guard, self.unknown = reader.errors, reader.guard, reader.unknown
         self.source = draft.source
         self.case = draft.case
-        self.broken_map = set()   # map entries already reported
+        self.broken_map = set(draft.broken_declarations)  # map entries (and declarations) already reported
         self.bad_names = set()    # names whose FMU variable was reported unfit (not reported again)
         self.fmu_parameters = {}  # ((base type, value reference), element) -> (the name that sets it, where)
         self.adapted = {}         # adapted name -> (lo, hi, x0) SI, from the case once units are known

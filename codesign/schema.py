@@ -88,6 +88,7 @@ class Draft:
     fmu_where: str | None = None  # the field that named the FMU (plant.fmu, --fmu)
     external: bool = False        # [plant] external = true: no FMU, the plant is declared (codesign.declared)
     declared: dict = field(default_factory=dict)      # name -> Declaration of [plant.variables]
+    broken_declarations: set = field(default_factory=set)  # declared names whose mistakes were reported
     dt: float = 0.025
     dt_where: str | None = None   # the field that set dt (None: the default)
     outer_given: bool = False     # an [outer] table was read, even one with mistakes
@@ -256,6 +257,8 @@ class Reader:
                 declaration = self.guard(self.declaration, f"plant.variables.{name}", name, table, CAUSALITIES)
                 if declaration is not None:
                     self.draft.declared[name] = declaration
+                else:
+                    self.draft.broken_declarations.add(name)
         if "fmu" in plant:
             self.guard(self.set_fmu, plant["fmu"])
         for key in ("interface", "integrator", "tolerance"):

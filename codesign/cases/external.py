@@ -8,7 +8,8 @@ codesign does not step this plant.  Its outer loop runs by ask and tell
 declares the rig controller's parameters in ``[rig.controller]``, each
 with unit, start, min, max and a description (as the plant's variables
 in ``[plant.variables]``, codesign.declared); they may be design variables
-or adapted by the inner loop.  ``[objective]`` gives ``sense`` and
+or adapted by the inner loop.  ``[rig] dt`` is the rig's sample period
+(s; default 0.025).  ``[objective]`` gives ``sense`` and
 ``aggregate``: how the live adapter makes J of the samples' j over the
 evaluation window (``mean``, as eq 24, or ``integral``, as eq 22).
 """
@@ -85,12 +86,16 @@ class ExternalCase(Case):
     # -- schema --------------------------------------------------------------
 
     def read(self, draft, data, reader):
-        rig = reader.guard(reader.section, data, "rig", ("controller",)) or {}
+        rig = reader.guard(reader.section, data, "rig", ("controller", "dt")) or {}
+        if "dt" in rig:  # the rig's sample period (the live protocol's step)
+            reader.guard(reader.set_timing, "rig.dt", "dt", rig["dt"])
         controller = reader.guard(reader.section, rig, "controller", None, "rig.controller") or {}
         for name, table in controller.items():
             declaration = reader.guard(reader.declaration, f"rig.controller.{name}", name, table)
             if declaration is not None:
                 draft.declared[name] = declaration
+            else:
+                reader.draft.broken_declarations.add(name)
 
     def read_objective_key(self, draft, reader, where, name, value):
         if value not in AGGREGATES:
