@@ -34,7 +34,7 @@ def cmd_scenarios(args):
         path = copy_scenario(name, folder)
         print(path)
         fmu = bundled_scenario(name).fmu
-        if not fmu.startswith("bundled:"):
+        if fmu and not fmu.startswith("bundled:"):  # an external plant has none
             print(f"codesign scenarios: note: its plant.fmu = {fmu!r} is relative to the copy: point it at your FMU",
                   file=sys.stderr)
         return 0

@@ -337,9 +337,11 @@ def test_declared_variables_without_external_and_fmu_with_it_are_refused(tmp_pat
         load_scenario(BUNDLED, fmu="bundled:bat")
 
 
-def test_the_bundled_example_is_listed_and_its_declarations_bind_in_their_units():
+def test_the_bundled_example_is_listed_and_its_declarations_bind_in_their_units(tmp_path):
     code, out, _ = call("scenarios")
     assert code == 0 and any(line.startswith("rig_external ") and "ask/tell" in line for line in out.splitlines())
+    code, out, err = call("scenarios", "--copy", "rig_external", tmp_path)
+    assert code == 0 and err == "" and (tmp_path / "rig_external.toml").read_text() == BUNDLED.read_text()
     scenario = load_scenario("rig_external")
     assert scenario.external and scenario.design.names == ("x_cm", "K_A", "theta_sp")
     assert scenario.design.lower[0] == pytest.approx(0.42) and scenario.design.units[0] == ("mm", 0.001)
