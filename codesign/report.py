@@ -16,6 +16,7 @@ import pathlib
 import time
 
 from . import __version__
+from .declared import EXTERNAL
 from .figures import FigureInfo, render_figures
 from .rundir import StudyRun, load_run
 
@@ -303,8 +304,11 @@ def _facts(run):
         if result.get("episode_wall_seconds") is not None:
             wall += f", {result['episode_wall_seconds']:.0f} s inside episodes (summed over the workers)"
         items.append(("wall time", wall))
-    sha = str(meta.get("fmu_sha256"))[:12]
-    items.append(("FMU", _e(result.get("fmu", meta.get("fmu", ""))) + f" (sha256 {_e(sha)})"))
+    if meta.get("fmu_sha256") is None and meta.get("fmu") == EXTERNAL:  # no FMU: declared in the scenario
+        items.append(("plant", "external: declared in the scenario, its episodes run on the rig"))
+    else:
+        sha = str(meta.get("fmu_sha256"))[:12]
+        items.append(("FMU", _e(result.get("fmu", meta.get("fmu", ""))) + f" (sha256 {_e(sha)})"))
     items.append(("scenario file", _e(meta.get("scenario_source", ""))))
     if meta.get("started"):
         items.append(("started", time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(meta["started"]))))

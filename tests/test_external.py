@@ -229,6 +229,7 @@ def test_the_report_shows_the_tables_and_says_why_no_episode_is_rerun(cli_study)
     assert code == 0, err
     html = pathlib.Path(out.strip()).read_text()
     assert "the plant is external" in html and "Table 16" in html
+    assert "external: declared in the scenario" in html and "sha256 None" not in html
 
 
 @pytest.mark.parametrize("command", ["run", "resume", "episode", "sweep", "adapt", "rig"])
