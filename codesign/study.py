@@ -59,8 +59,12 @@ class StudyResult:
     path: pathlib.Path
 
 
-def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
-    """Creates the run directory's store for a new study of ``scenario``."""
+def start_study(scenario: Scenario, run_dir, seed=None, told=False) -> Store:
+    """Creates the run directory's store for a new study of ``scenario``;
+    ``told``: its episodes are run elsewhere and told (ask/tell), as an
+    external plant's must be."""
+    if scenario.external and not told:
+        scenario.fmu_path()  # the ScenarioError saying to use ask/tell, before anything is made
     if scenario.outer is None or scenario.design is None:
         raise StudyError(f"{scenario.source}: no study to run: the scenario needs [design] and [outer] tables "
                          "(docs/scenarios.md); `codesign episode` runs a single episode")
@@ -69,13 +73,16 @@ def start_study(scenario: Scenario, run_dir, seed=None) -> Store:
     return create_run(scenario, run_dir)
 
 
-def resume_study(run_dir):
-    """Opens a stopped study: (store, scenario as it was run)."""
+def resume_study(run_dir, told=False):
+    """Opens a stopped study: (store, scenario as it was run); ``told`` as
+    for :func:`start_study`."""
     run = load_run(run_dir, exclusive=True)
     try:
         if run.scenario is None:
             raise run.scenario_error
-        if run.fmu_path is None:
+        if run.scenario.external and not told:
+            run.scenario.fmu_path()  # the ScenarioError: an external plant's study goes on by ask/tell
+        if run.fmu_path is None and not run.scenario.external:  # an external plant has none: its episodes are told
             raise StudyError(f"{run_dir}: {run.fmu_problem}; its stored episodes would not be comparable with new "
                              "ones: start a new study instead")
     except BaseException:
@@ -450,14 +457,15 @@ def _nominal_point(scenario):
     parameters (else the FMU's start values) and controller values."""
     from .modeldesc import read_variables
 
-    variables = read_variables(scenario.fmu_path())
+    variables = None
     point = []
     for name, kind in zip(scenario.design.names, scenario.design.kinds):
         if kind == "controller":
             point.append(scenario.controller[name])
-        elif name in scenario.plant:
+        elif name in scenario.plant:  # an external plant's are all here: its declared starts
             point.append(scenario.plant[name])
         else:
+            variables = variables or read_variables(scenario.fmu_path())
             point.append(variables[name].start)
     return point
 
@@ -478,7 +486,7 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     space = scenario.design
     totals = store.totals()
     out = {"status": status, "reason": reason, "name": scenario.name, "scenario": scenario.source,
-           "fmu": str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
+           "fmu": scenario.fmu if scenario.external else str(scenario.fmu_path()), "fmu_sha256": store.meta("fmu_sha256"), "mode": scenario.mode,
            "objective": {"kind": scenario.objective, "sense": scenario.sense},
            "strategy": {"outer": scenario.outer.strategy, "inner": scenario.adapter.kind if scenario.adapter else None},
            "seed": scenario.outer.seed, "design_variables": _design_variables(space),
