@@ -9,6 +9,9 @@
 - :func:`g_optimal_batch`, :class:`DistanceWeightedRegression`,
   :func:`z_test_mask` -- G-optimal DoE, eqs 30-35;
 - :func:`confidence_mask` -- confidence-bound reduction, eqs 47-49;
+- :func:`maximin_latin_hypercube` -- the seeded space-filling first batch;
+- :class:`FeasibilityClassifier` -- P(a design succeeds), GP classification
+  on the failed and successful episodes;
 - :class:`GPBatchBO` (section 3.2) and :class:`GOptimalDoE` (section 3.1) --
   the two strategies as propose / tell / exclude / update objects, built by
   :func:`make_strategy`.
@@ -18,7 +21,8 @@ See docs/outer.md.
 from .space import CandidateSet, default_points_per_axis
 from .gp import GaussianProcess, NOISE_MODES, robust_cholesky, negative_log_marginal_likelihood
 from .batch_bo import (ACQUISITIONS, lipschitz_constant, penaliser, log_penaliser, acquisition_log_values,
-                       local_penalisation_batch, maximin_batch)
+                       local_penalisation_batch, maximin_batch, maximin_latin_hypercube, smallest_distance)
+from .feasibility import FeasibilityClassifier
 from .gdoe import (quadratic_regressors, g_criterion, g_optimal_batch, g_efficiency, DistanceWeightedRegression,
                    z_test_mask)
 from .reduction import confidence_mask, perceived_optimum, flatness_percent
@@ -27,7 +31,8 @@ from .strategies import IterationSummary, GPBatchBO, GOptimalDoE, STRATEGIES, ma
 __all__ = ["CandidateSet", "default_points_per_axis",
            "GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood",
            "ACQUISITIONS", "lipschitz_constant", "penaliser", "log_penaliser", "acquisition_log_values",
-           "local_penalisation_batch", "maximin_batch",
+           "local_penalisation_batch", "maximin_batch", "maximin_latin_hypercube", "smallest_distance",
+           "FeasibilityClassifier",
            "quadratic_regressors", "g_criterion", "g_optimal_batch", "g_efficiency", "DistanceWeightedRegression",
            "z_test_mask",
            "confidence_mask", "perceived_optimum", "flatness_percent",

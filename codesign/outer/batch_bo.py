@@ -27,7 +27,7 @@ from scipy.special import log_ndtr, ndtr
 from ..sense import check_sense
 
 __all__ = ["ACQUISITIONS", "lipschitz_constant", "penaliser", "log_penaliser", "acquisition_log_values",
-           "local_penalisation_batch", "maximin_batch"]
+           "local_penalisation_batch", "maximin_batch", "maximin_latin_hypercube", "smallest_distance"]
 
 log = logging.getLogger(__name__)
 
@@ -176,7 +176,7 @@ def acquisition_log_values(mean, var, sense, best_observed, acquisition="varianc
 
 
 def local_penalisation_batch(gp, candidates_unit, n, sense, best_observed, acquisition="variance", beta=2.0,
-                             rng=None, min_distance=1e-9) -> np.ndarray:
+                             rng=None, min_distance=1e-9, log_weight=None) -> np.ndarray:
     """A batch of n candidates by local penalisation (eqs 44-46), in log space.
 
     Parameters
@@ -198,6 +198,10 @@ def local_penalisation_batch(gp, candidates_unit, n, sense, best_observed, acqui
         For the Lipschitz estimate; default np.random.default_rng(0).
     min_distance : float
         No two batch points closer than this (unit-cube Euclidean distance).
+    log_weight : array_like, shape (N,), optional
+        Added to log g(alpha) at every candidate: the log probability that a
+        design succeeds (constrained BO, acquisition x P(feasible)); None
+        weights nothing.
 
     Returns
     -------
@@ -224,6 +228,11 @@ def local_penalisation_batch(gp, candidates_unit, n, sense, best_observed, acqui
         raise FloatingPointError("local_penalisation_batch: the GP posterior is not finite at the candidates")
     scale = gp.output_scale
     score = acquisition_log_values(mean, var, sense, best_observed, acquisition, beta, scale)
+    if log_weight is not None:
+        log_weight = np.asarray(log_weight, dtype=float)
+        if log_weight.shape != score.shape or np.any(np.isnan(log_weight)):
+            raise ValueError(f"log_weight: expected {score.size} log probabilities, got shape {log_weight.shape}")
+        score = score + log_weight
     L = lipschitz_constant(gp, C, rng)
     var_floor = (1e-12 * scale) ** 2  # keeps z finite at noise-free data points
     available = np.ones(C.shape[0], dtype=bool)
@@ -283,3 +292,80 @@ def maximin_batch(candidates_unit, n, existing_unit=None) -> np.ndarray:
         chosen.append(j)
         nearest = np.minimum(nearest, np.linalg.norm(C - C[j], axis=1))
     return np.asarray(chosen, dtype=int)
+
+
+def smallest_distance(points_unit, existing_unit=None) -> float:
+    """The smallest unit-cube Euclidean distance between two of the points, or
+    between a point and an existing one (inf for a single point and none existing)."""
+    P = np.atleast_2d(np.asarray(points_unit, dtype=float))
+    D = np.sqrt(((P[:, None, :] - P[None, :, :]) ** 2).sum(-1))
+    D[np.diag_indices(P.shape[0])] = np.inf
+    smallest = float(D.min()) if D.size else math.inf
+    if existing_unit is not None and np.size(existing_unit):
+        E = np.atleast_2d(np.asarray(existing_unit, dtype=float))
+        smallest = min(smallest, float(np.sqrt(((P[:, None, :] - E[None, :, :]) ** 2).sum(-1)).min()))
+    return smallest
+
+
+def _snap_distinct(C, U):
+    """Index of the candidate nearest each point of U, each candidate taken once (in U's order)."""
+    taken = np.zeros(C.shape[0], dtype=bool)
+    chosen = np.empty(U.shape[0], dtype=int)
+    for k, u in enumerate(U):
+        d2 = ((C - u) ** 2).sum(1)
+        d2[taken] = np.inf
+        chosen[k] = j = int(np.argmin(d2))  # first minimum: lowest index wins ties
+        taken[j] = True
+    return chosen
+
+
+def maximin_latin_hypercube(candidates_unit, n, rng, starts=64, existing_unit=None) -> np.ndarray:
+    """A seeded space-filling batch: the best of ``starts`` random Latin
+    hypercubes by the maximin criterion, each snapped onto the candidates.
+
+    Each start draws a Latin hypercube of n points in the unit cube (every
+    axis cut into n equal strata, one point per stratum, a random
+    permutation per axis, uniform inside each cell) and maps every point to
+    the nearest candidate not taken yet.  The start whose smallest pairwise
+    distance (to the existing points too) is largest wins; ties go to the
+    earlier start.  Every axis is stratified, so the batch sees the whole
+    range of each variable, unlike a greedy maximin design, which puts its
+    first 2^d points on the corners.
+
+    Parameters
+    ----------
+    candidates_unit : array_like, shape (N, d)
+    n : int
+    rng : numpy.random.Generator
+        Draws the hypercubes: the seed of the study picks the batch.
+    starts : int
+        Random Latin hypercubes drawn (>= 1).
+    existing_unit : array_like, shape (m, d), optional
+        Points already run, which the batch keeps away from.
+
+    Returns
+    -------
+    ndarray of int, shape (min(n, N),)
+        Indices into candidates_unit.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n: expected an integer >= 1, got {n!r}")
+    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
+        raise ValueError(f"starts: expected an integer >= 1, got {starts!r}")
+    C = np.atleast_2d(np.asarray(candidates_unit, dtype=float))
+    N, d = C.shape
+    if N == 0:
+        return np.zeros(0, dtype=int)
+    k = min(int(n), N)
+    if k == N:
+        return np.arange(N)
+    lo, hi = C.min(axis=0), C.max(axis=0)  # the candidates' bounding box (all of [0, 1] before any reduction)
+    best, best_distance = None, -math.inf
+    for _ in range(int(starts)):
+        strata = np.stack([rng.permutation(k) for _ in range(d)], axis=1)
+        U = lo + (strata + rng.uniform(size=(k, d))) / k * (hi - lo)
+        chosen = _snap_distinct(C, U)
+        distance = smallest_distance(C[chosen], existing_unit) if k > 1 or existing_unit is not None else 0.0
+        if distance > best_distance:  # strict: ties keep the earlier start
+            best, best_distance = chosen, distance
+    return best

@@ -13,7 +13,7 @@ Both share one cycle, driven by the study::
     X = strategy.propose(n, rng)          # pure: no state changes
     ... run the episodes ...
     strategy.tell(X_ok, J_ok, var_ok)     # successful episodes (any order, any number of calls)
-    strategy.exclude(X_failed)            # failed designs: never proposed again, never modelled
+    strategy.exclude(X_failed)            # failed designs: never proposed again, no made-up J
     summary = strategy.update(rng)        # refit, shrink candidates.mask, perceived optimum
 
 Decisions depend only on the calls made and the generators passed, so a study
@@ -33,19 +33,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .batch_bo import ACQUISITIONS, local_penalisation_batch, maximin_batch
+from .batch_bo import ACQUISITIONS, local_penalisation_batch, maximin_batch, maximin_latin_hypercube
+from .feasibility import FeasibilityClassifier
 from .gdoe import DistanceWeightedRegression, g_optimal_batch, z_test_mask
 from .gp import NOISE_MODES, GaussianProcess
 from .reduction import confidence_mask, flatness_percent, perceived_optimum
 from .space import CandidateSet
 from ..sense import check_sense
 
-__all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy"]
+__all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy", "INITIAL_DESIGNS",
+           "LIKELY_FEASIBLE"]
 
 log = logging.getLogger(__name__)
 
 # Told points may sit this far outside the bounds (unit-cube units) from rounding in a round trip.
 _BOUND_TOL = 1e-9
+
+#: First batches of GPBatchBO (setting initial_design).
+INITIAL_DESIGNS = ("maximin_lhs", "maximin")
+#: The perceived optimum is taken among candidates at least this likely to succeed (when any is).
+LIKELY_FEASIBLE = 0.5
 
 
 @dataclass
@@ -161,6 +168,7 @@ class _OuterStrategy(abc.ABC):
         self._y = np.zeros(0)
         self._noise = np.zeros(0)  # per-point variance, NaN where none was given
         self._excluded = np.zeros(candidates.size, dtype=bool)
+        self._failed = np.zeros((0, d))  # failed designs, unit cube
         self.iteration = 0
         self.history: list[IterationSummary] = []  # append-only, one record per update
 
@@ -214,10 +222,12 @@ class _OuterStrategy(abc.ABC):
         """Hook for subclasses that track the points told since the last update."""
 
     def exclude(self, X) -> None:
-        """Mark failed designs (SI, shape (n, d)): their nearest candidates are never proposed again."""
+        """Mark failed designs (SI, shape (n, d)): their nearest candidates are never proposed again (and
+        GPBatchBO learns from them where designs fail)."""
         U = self._unit_points(X, "X")
         if U.shape[0]:
             self._excluded[self.candidates.nearest(self.candidates.from_unit(U))] = True
+            self._failed = np.vstack([self._failed, U])
 
     @property
     def excluded(self) -> np.ndarray:
@@ -227,6 +237,10 @@ class _OuterStrategy(abc.ABC):
     @property
     def n_successful(self) -> int:
         return int(self._y.size)
+
+    @property
+    def n_failed(self) -> int:
+        return int(self._failed.shape[0])
 
     def _canonical(self, rows=None):
         """Indices of the data (or of ``rows``) sorted by design, then value, then variance."""
@@ -284,7 +298,7 @@ class _OuterStrategy(abc.ABC):
                              "(every episode so far failed, or none was told)")
         mean, var, model, keep_rule = self._fit(rng)
         cs = self.candidates
-        pool = cs.mask & ~self._excluded
+        pool = self._optimum_pool(cs.mask & ~self._excluded)
         optimum = perceived_optimum(mean, pool if pool.any() else cs.mask, self.sense)
         cs.mask = keep_rule(mean, var, cs.mask, optimum)
         summary = IterationSummary(
@@ -304,6 +318,15 @@ class _OuterStrategy(abc.ABC):
         log.info("outer iteration %d: best %s, J = %.6g +- %.3g, reduced %.1f %%", summary.iteration,
                  summary.best_point, summary.predicted_J, summary.predicted_sd, summary.reduced_percent)
         return summary
+
+    def _optimum_pool(self, pool):
+        """The candidates the perceived optimum is chosen among (a subclass may narrow ``pool``)."""
+        return pool
+
+    def feasibility(self, X):
+        """P(a design succeeds) at SI designs X (n, d) as the last update learned it, or None when no
+        model of failure was fitted (no failed episode, or a strategy without one)."""
+        return None
 
     @abc.abstractmethod
     def predict(self, X):
@@ -325,7 +348,16 @@ class GPBatchBO(_OuterStrategy):
     40-43, per-episode variance on the diagonal as in eq 90), then the
     confidence-bound reduction of eqs 47-49.  propose(): local penalisation
     (eqs 44-46) over the reduced space with M the best J observed; before
-    the first update, a greedy maximin batch (deterministic).
+    the first update, a maximin Latin hypercube drawn from the rng (or the
+    deterministic greedy maximin batch, ``initial_design = "maximin"``).
+
+    Once an episode has failed (``feasibility`` on), update() also fits a
+    :class:`FeasibilityClassifier` on the succeeded and failed designs: the
+    acquisition is multiplied by P(success) (the batch of eq 44 maximises
+    g(alpha) P prod phi), p* is the best mean among candidates with P >= 0.5,
+    and the reduction also rejects candidates with P < ``infeasible_below``.
+    Without a failed episode nothing of this runs: the decisions are those
+    of the strategy without it.
 
     Parameters
     ----------
@@ -348,6 +380,14 @@ class GPBatchBO(_OuterStrategy):
         "min_distance": (1e-9, "no two batch points closer than this, unit-cube units"),
         "repeat_designs": (False, "propose designs already run again (noisy experiments); off, a batch takes "
                                   "only designs not yet run (a simulation repeats itself exactly)"),
+        "initial_design": ("maximin_lhs", "first batch: 'maximin_lhs' (the best of initial_starts Latin "
+                                          "hypercubes drawn from the seed, by their smallest distance) or "
+                                          "'maximin' (greedy maximin from the centre: the seed does not change it)"),
+        "initial_starts": (64, "Latin hypercubes drawn for the 'maximin_lhs' first batch"),
+        "feasibility": (True, "once an episode has failed, learn P(design succeeds) from the failed and "
+                              "successful episodes (GP classification) and weight the batch by it"),
+        "infeasible_below": (0.025, "the reduction rejects candidates whose P(success) is below this "
+                                    "(0.025 = Phi(-1.96), the confidence of each bound of eqs 47-48)"),
     }
     _CHECKS = {
         "acquisition": lambda n, v: _choice(n, v, ACQUISITIONS),
@@ -358,16 +398,25 @@ class GPBatchBO(_OuterStrategy):
         "lengthscale_bounds": _positive_interval,
         "min_distance": lambda n, v: _number(n, v),
         "repeat_designs": _flag,
+        "initial_design": lambda n, v: _choice(n, v, INITIAL_DESIGNS),
+        "initial_starts": lambda n, v: _integer(n, v, 1),
+        "feasibility": _flag,
+        "infeasible_below": lambda n, v: _number(n, v, 0.0, maximum=0.5),
     }
 
     def __init__(self, candidates: CandidateSet, sense: str, **settings):
         super().__init__(candidates, sense, **settings)
         self.gp_ = None
         self.best_observed_ = None
+        self.classifier_ = None  # the FeasibilityClassifier of the last update, None without failures
+        self.feasible_log_ = None  # log P(success) at every candidate, from it
 
     def _propose_indices(self, available, n, rng):
         if self.gp_ is None:
-            return maximin_batch(self.candidates.unit[available], n, existing_unit=self._X)
+            if self.settings["initial_design"] == "maximin":
+                return maximin_batch(self.candidates.unit[available], n, existing_unit=self._X)
+            return maximin_latin_hypercube(self.candidates.unit[available], n, rng,
+                                           starts=self.settings["initial_starts"], existing_unit=self._X)
         s = self.settings
         pool = np.arange(available.size)
         if not s["repeat_designs"]:
@@ -376,10 +425,26 @@ class GPBatchBO(_OuterStrategy):
             pool = np.flatnonzero(~self._evaluated()[available])
             if pool.size == 0:
                 return pool
+        weight = None if self.feasible_log_ is None else self.feasible_log_[available[pool]]
         chosen = local_penalisation_batch(self.gp_, self.candidates.unit[available[pool]], n, self.sense,
                                           self.best_observed_, acquisition=s["acquisition"], beta=s["beta"],
-                                          rng=rng, min_distance=s["min_distance"])
+                                          rng=rng, min_distance=s["min_distance"], log_weight=weight)
         return pool[chosen]
+
+    def _fit_feasibility(self, rng):
+        """The classifier on the succeeded and failed designs (canonical order), or None without a failure."""
+        if not self.settings["feasibility"] or self._failed.shape[0] == 0:
+            return None
+        ok = self._X[self._canonical()]
+        failed = self._failed[np.lexsort(self._failed.T[::-1])]  # sorted by design: arrival order does not matter
+        return FeasibilityClassifier().fit(np.vstack([ok, failed]),
+                                           np.r_[np.ones(ok.shape[0], bool), np.zeros(failed.shape[0], bool)], rng)
+
+    def _optimum_pool(self, pool):
+        if self.feasible_log_ is None:
+            return pool
+        likely = pool & (self.feasible_log_ >= math.log(LIKELY_FEASIBLE))
+        return likely if likely.any() else pool
 
     def _fit(self, rng):
         s = self.settings
@@ -399,12 +464,36 @@ class GPBatchBO(_OuterStrategy):
         self.gp_ = gp
         self.best_observed_ = float(y.min() if self.sense == "min" else y.max())
         mean, var = gp.predict(self.candidates.unit)
+        model = dict(gp.hyperparameters, best_observed=self.best_observed_)
+        classifier = self._fit_feasibility(rng)  # after the GP: its restarts draw what they drew without failures
+        self.classifier_ = classifier
+        self.feasible_log_ = None if classifier is None else classifier.log_probability(self.candidates.unit)
 
         def keep(mean, var, mask, optimum):
-            return confidence_mask(mean, var, mask, self.sense, s["k_conf"], optimum=optimum)  # eqs 47-49
+            if classifier is None:
+                return confidence_mask(mean, var, mask, self.sense, s["k_conf"], optimum=optimum)  # eqs 47-49
+            # A p* that may fail is no safe reference for eq 49: the bound is taken at the best candidate
+            # known to succeed (run successfully, or P(success) >= 1 - infeasible_below), p* is kept anyway.
+            safe = self._evaluated() | (self.feasible_log_ >= math.log1p(-s["infeasible_below"]))
+            reference = perceived_optimum(mean, mask & safe, self.sense) if (mask & safe).any() else optimum
+            new = confidence_mask(mean, var, mask, self.sense, s["k_conf"], optimum=reference)
+            infeasible = (self.feasible_log_ < math.log(s["infeasible_below"]) if s["infeasible_below"] > 0
+                          else np.zeros(mask.size, dtype=bool))
+            new[optimum] = new[reference] = True  # both were in the mask (perceived_optimum chose them there)
+            infeasible[optimum] = False
+            model["feasibility"] = dict(classifier.hyperparameters, infeasible_below=s["infeasible_below"],
+                                        probability_at_optimum=float(math.exp(self.feasible_log_[optimum])),
+                                        reference_index=int(reference),
+                                        rejected_infeasible=int((new & infeasible).sum()))
+            return new & ~infeasible
 
-        model = dict(gp.hyperparameters, best_observed=self.best_observed_)
         return mean, var, model, keep
+
+    def feasibility(self, X):
+        """P(success) at SI designs X (n, d) from the last update's classifier, or None without one."""
+        if self.classifier_ is None:
+            return None
+        return self.classifier_.probability(self.candidates.to_unit(X))
 
     def predict(self, X):
         """GP posterior mean and variance of J (eqs 42-43) at SI designs X (n, d)."""
