@@ -28,7 +28,7 @@ from .rundir import StudyRun
 __all__ = ["FigureError", "FigureInfo", "read_pareto", "plot_response_surfaces", "plot_inner_exploration",
            "plot_inner_surfaces", "plot_rgp_comparison", "plot_pareto", "plot_case_series", "plot_flight_paths",
            "plot_attitude", "plot_traces", "render_figures", "default_pareto", "choose_times", "objective_label",
-           "instantaneous_label", "FIGURE_DPI"]
+           "instantaneous_label", "FIGURE_DPI", "FEASIBLE_CONTOUR"]
 
 log = logging.getLogger(__name__)
 
@@ -175,11 +175,16 @@ def _proxy_rejected(label="rejected (outside the reduced space)"):
     return Patch(facecolor="#d9d9d9", edgecolor="0.4", hatch="///", label=label)
 
 
+#: The learned failure boundary is drawn where P(success) crosses this.
+FEASIBLE_CONTOUR = 0.5
+
+
 def plot_response_surfaces(iterations: list[OuterIteration], scenario):
     """Fig 30/33/35/36/38: the outer response surface after each iteration
     over the reduced design space, rejected candidates masked, with the
     episodes of the iteration, the failed ones, earlier ones, the batch
-    proposed next and the perceived optimum."""
+    proposed next, the perceived optimum and, once an episode has failed,
+    the learned failure boundary (P(success) = 0.5)."""
     from matplotlib.lines import Line2D
 
     if not iterations:
@@ -212,6 +217,11 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
         cs = None
         for ax, it in zip(axes, iterations):
             cs = _masked_surface(ax, axes_values[i0], axes_values[i1], plane(it.mean), plane(it.mask), cmap, levels)
+            if it.feasible is not None:  # the learned failure boundary
+                P = plane(it.feasible)
+                if P.min() < FEASIBLE_CONTOUR < P.max():
+                    ax.contour(axes_values[i0], axes_values[i1], P, levels=[FEASIBLE_CONTOUR], colors="black",
+                               linewidths=1.6, linestyles="--", zorder=2)
             _scatter_outer(ax, it, factors, (i0, i1))
             ax.set_xlabel(_label(space.names[i0], units[i0]))
             ax.set_ylabel(_label(space.names[i1], units[i1]))
@@ -232,6 +242,10 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                 ax.plot(it.ok_points[:, 0] / factors[0], it.ok_J, "o", color="#d62728", mec="white", clip_on=False)
             for p in it.failed_points:
                 ax.axvline(p[0] / factors[0], color="black", lw=0.8, ls="--")
+            if it.feasible is not None:  # the learned failure boundary: where P(success) crosses 0.5
+                above = it.feasible >= FEASIBLE_CONTOUR
+                for k in np.flatnonzero(above[1:] != above[:-1]):
+                    ax.axvline(0.5 * (x[k] + x[k + 1]), color="black", lw=1.6, ls=":")
             ax.plot(it.best[0] / factors[0], it.predicted_J, marker="*", color="white", mec="black", mew=1.3, ms=16,
                     zorder=6, clip_on=False)
             ax.set_xlabel(_label(space.names[0], units[0]))
@@ -244,6 +258,9 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                    Line2D([], [], ls="", marker=".", color="0.35", ms=6, label="earlier iterations"),
                    Line2D([], [], ls="", marker="D", mfc="none", mec="black", ms=6, label="batch proposed next"),
                    star, _proxy_rejected()]
+        if any(it.feasible is not None for it in iterations):
+            handles.append(Line2D([], [], color="black", lw=1.6, ls="--",
+                                  label=f"P(success) = {FEASIBLE_CONTOUR:g} (learned failure boundary)"))
     else:
         from matplotlib.patches import Patch
 
@@ -251,6 +268,9 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                    Patch(color="C0", alpha=0.2, label=f"+- {iterations[0].k_conf:g} sd (the reduction's bound)"),
                    episodes, Line2D([], [], color="black", lw=0.8, ls="--", label="failed episodes"), star,
                    _proxy_rejected()]
+        if any(it.feasible is not None for it in iterations):
+            handles.append(Line2D([], [], color="black", lw=1.6, ls=":",
+                                  label=f"P(success) = {FEASIBLE_CONTOUR:g} (learned failure boundary)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: outer response surface after each iteration ({scenario.outer.strategy})"
                  + slice_note, fontsize=10)
@@ -842,7 +862,9 @@ def render_figures(run: StudyRun, out_dir, rerun=True, pareto=None, say=None) ->
                  "rebuilt by replaying the stored episodes. Hatched grey: "
                  "candidates rejected so far (the reduced space is the coloured part, outlined); red circles: the "
                  "iteration's episodes; black crosses: failed episodes; grey dots: earlier iterations; open "
-                 "diamonds: the batch proposed next; star: the perceived optimum p*. Bright colours are better.",
+                 "diamonds: the batch proposed next; star: the perceived optimum p*; black dashes, once an episode "
+                 "has failed: the learned failure boundary, where the classifier's P(success) is 0.5. Bright "
+                 "colours are better.",
                  "Fig 30, 33, 35, 36, 38")
         attempt("response surfaces", outer)
     trace = None

@@ -72,6 +72,7 @@ class OuterIteration:
     earlier_points: np.ndarray
     next_batch: np.ndarray | None  # the batch proposed for the next iteration, if stored
     k_conf: float = 1.96
+    feasible: np.ndarray | None = None  # P(success) over the candidates, once an episode has failed
 
 
 def replay_outer(run: StudyRun) -> list[OuterIteration]:
@@ -99,6 +100,7 @@ def replay_outer(run: StudyRun) -> list[OuterIteration]:
         ok, failed = tell_results(strategy, scenario, results)
         summary = update_strategy(strategy, scenario, iteration)
         mean, var = strategy.predict(candidates.points)
+        feasible = strategy.feasibility(candidates.points)
         best = np.array([summary.best_point[n] for n in space.names])
         stored = np.array([row["best_design"][n] * u[1] for n, u in zip(space.names, space.units)])
         if not np.allclose(best, stored, rtol=1e-9, atol=1e-12):
@@ -113,7 +115,8 @@ def replay_outer(run: StudyRun) -> list[OuterIteration]:
             predicted_sd=summary.predicted_sd, reduced_percent=summary.reduced_percent,
             ok_points=_points([r.design for r in ok], space), ok_J=np.array([r.J for r in ok], dtype=float),
             failed_points=_points([r.design for r in failed], space), earlier_points=_points(seen, space),
-            next_batch=None if nxt is None else _points(nxt, space), k_conf=k_conf))
+            next_batch=None if nxt is None else _points(nxt, space), k_conf=k_conf,
+            feasible=None if feasible is None else np.asarray(feasible)))
         seen.extend(r.design for r in results)
     return out
 
