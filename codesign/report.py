@@ -224,16 +224,25 @@ def _iterations(run):
     head = (["iteration"] + [f"{_e(n)}* ({_e(_unit(units.get(n)))})" for n in design]
             + [f"{_e(n)}* ({_e(_unit(_controller_unit(run, n)))})" for n in controller]
             + ["J^ predicted", "sd of J^", "% reduction", "flatness (%)", "episodes ok", "failed"])
+    feasibility = [(row.get("model") or {}).get("feasibility") for row in rows]
+    if any(feasibility):  # the failure classifier of the outer loop (docs/outer.md)
+        head += ["P(success) at p*", "rejected as infeasible"]
     body = []
-    for row in rows:
+    for row, feas in zip(rows, feasibility):
         body.append([str(row["iteration"]), *[_num(row["best_design"][n], 4) for n in design],
                      *[_num(row.get("controller", {}).get(n), 4) for n in controller],
                      _num(row["predicted_J"]), _num(row["predicted_sd"], 3), f"{row['reduced_percent']:.2f}",
                      _num(row.get("flatness_percent"), 3), str(row.get("episodes_ok", "")),
                      str(row.get("episodes_failed", ""))])
+        if any(feasibility):
+            body[-1] += ([_num(feas["probability_at_optimum"], 3), str(feas["rejected_infeasible"])] if feas
+                         else ["", ""])
     caption = ("The perceived optimum p* after each iteration, the converged controller of the episode nearest "
                "to it, the response surface's prediction there and the cumulative share of the candidate set "
-               "rejected (the dissertation's Tables 9-15). J: " + _e(_objective_name(run)) + ".")
+               "rejected (the dissertation's Tables 9-15). J: " + _e(_objective_name(run)) + "."
+               + (" Once an episode has failed, the outer loop's classifier gives the probability that p* "
+                  "succeeds and the candidates rejected in that iteration for a probability of success below "
+                  f"{next(f for f in feasibility if f)['infeasible_below']:g}." if any(feasibility) else ""))
     return _table(head, body, table_id="iterations-table", caption=caption)
 
 

@@ -203,3 +203,16 @@ def test_the_response_surface_figure_draws_the_learned_boundary(tmp_path, d):
         fig.savefig(tmp_path / "surface.png")
         assert (tmp_path / "surface.png").stat().st_size > 10000
     assert lines[False] > lines[True]  # the boundary is drawn
+
+
+def test_the_quick_study_seed_changes_its_first_batch():
+    from codesign.scenario import load_scenario
+    from codesign.study import outer_strategy, propose_batch
+
+    scenario = load_scenario(pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "quick.toml")
+    batches = {}
+    for seed in (1, 2, 1):
+        scenario.outer.seed = seed
+        batch = propose_batch(outer_strategy(scenario), scenario, 0)
+        assert batches.setdefault(seed, batch) == batch  # the same seed: the same batch, bit for bit
+    assert batches[1] != batches[2] and len(batches[1]) == scenario.outer.batch_size
