@@ -481,6 +481,7 @@ class GPBatchBO(_OuterStrategy):
                           else np.zeros(mask.size, dtype=bool))
             new[optimum] = new[reference] = True  # both were in the mask (perceived_optimum chose them there)
             infeasible[optimum] = False
+            infeasible &= ~self._evaluated()  # a design that has run successfully is feasible, whatever P says
             model["feasibility"] = dict(classifier.hyperparameters, infeasible_below=s["infeasible_below"],
                                         probability_at_optimum=float(math.exp(self.feasible_log_[optimum])),
                                         reference_index=int(reference),
