@@ -217,9 +217,9 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
         cs = None
         for ax, it in zip(axes, iterations):
             cs = _masked_surface(ax, axes_values[i0], axes_values[i1], plane(it.mean), plane(it.mask), cmap, levels)
-            if it.feasible is not None:  # the learned failure boundary
+            if _has_boundary(it):  # the learned failure boundary
                 P = plane(it.feasible)
-                if P.min() < FEASIBLE_CONTOUR < P.max():
+                if P.min() < FEASIBLE_CONTOUR < P.max():  # in this slice
                     ax.contour(axes_values[i0], axes_values[i1], P, levels=[FEASIBLE_CONTOUR], colors="black",
                                linewidths=1.6, linestyles="--", zorder=2)
             _scatter_outer(ax, it, factors, (i0, i1))
@@ -242,7 +242,7 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                 ax.plot(it.ok_points[:, 0] / factors[0], it.ok_J, "o", color="#d62728", mec="white", clip_on=False)
             for p in it.failed_points:
                 ax.axvline(p[0] / factors[0], color="black", lw=0.8, ls="--")
-            if it.feasible is not None:  # the learned failure boundary: where P(success) crosses 0.5
+            if _has_boundary(it):  # the learned failure boundary: where P(success) crosses 0.5
                 above = it.feasible >= FEASIBLE_CONTOUR
                 for k in np.flatnonzero(above[1:] != above[:-1]):
                     ax.axvline(0.5 * (x[k] + x[k + 1]), color="black", lw=1.6, ls=":")
@@ -258,7 +258,7 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                    Line2D([], [], ls="", marker=".", color="0.35", ms=6, label="earlier iterations"),
                    Line2D([], [], ls="", marker="D", mfc="none", mec="black", ms=6, label="batch proposed next"),
                    star, _proxy_rejected()]
-        if any(it.feasible is not None for it in iterations):
+        if any(_has_boundary(it) for it in iterations):
             handles.append(Line2D([], [], color="black", lw=1.6, ls="--",
                                   label=f"P(success) = {FEASIBLE_CONTOUR:g} (learned failure boundary)"))
     else:
@@ -268,13 +268,19 @@ def plot_response_surfaces(iterations: list[OuterIteration], scenario):
                    Patch(color="C0", alpha=0.2, label=f"+- {iterations[0].k_conf:g} sd (the reduction's bound)"),
                    episodes, Line2D([], [], color="black", lw=0.8, ls="--", label="failed episodes"), star,
                    _proxy_rejected()]
-        if any(it.feasible is not None for it in iterations):
+        if any(_has_boundary(it) for it in iterations):
             handles.append(Line2D([], [], color="black", lw=1.6, ls=":",
                                   label=f"P(success) = {FEASIBLE_CONTOUR:g} (learned failure boundary)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     fig.suptitle(f"{scenario.name}: outer response surface after each iteration ({scenario.outer.strategy})"
                  + slice_note, fontsize=10)
     return fig
+
+
+def _has_boundary(it):
+    """Whether the learned P(success) of an iteration crosses the drawn level anywhere (the legend names the
+    boundary only then: with one failure among many successes the fit is often a flat P, a failure rate)."""
+    return it.feasible is not None and it.feasible.min() < FEASIBLE_CONTOUR < it.feasible.max()
 
 
 def _outer_title(it, space, factors):

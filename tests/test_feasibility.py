@@ -190,7 +190,8 @@ def test_the_response_surface_figure_draws_the_learned_boundary(tmp_path, d):
     scenario = load_scenario(pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "quick.toml")
     scenario.design = type(scenario.design)(names, ("plant",) * d, lower, upper, (("1", 1.0),) * d)
     lines = {}
-    for feasible in (None, P):
+    flat = np.full(cs.size, 0.8)  # one failure among many successes: a failure rate, no boundary
+    for feasible in (None, flat, P):
         it = OuterIteration(iteration=1, candidates=cs, mean=mean, var=np.full(mean.size, 1e-3),
                             mask=np.ones(cs.size, bool), best=cs.points[int(np.argmin(mean))],
                             predicted_J=float(mean.min()), predicted_sd=0.03, reduced_percent=0.0,
@@ -198,11 +199,11 @@ def test_the_response_surface_figure_draws_the_learned_boundary(tmp_path, d):
                             earlier_points=cs.points[[]], next_batch=None, feasible=feasible)
         fig = plot_response_surfaces([it], scenario)
         labels = [t.get_text() for t in fig.legends[0].get_texts()]
-        assert any("learned failure boundary" in label for label in labels) == (feasible is not None)
-        lines[feasible is None] = len(fig.axes[0].collections) + len(fig.axes[0].lines)
+        assert any("learned failure boundary" in label for label in labels) == (feasible is P)
+        lines[feasible is P] = len(fig.axes[0].collections) + len(fig.axes[0].lines)
         fig.savefig(tmp_path / "surface.png")
         assert (tmp_path / "surface.png").stat().st_size > 10000
-    assert lines[False] > lines[True]  # the boundary is drawn
+    assert lines[True] > lines[False]  # the boundary is drawn
 
 
 def test_the_quick_study_seed_changes_its_first_batch():
