@@ -38,7 +38,7 @@ from .scenario import Scenario
 from .specs import value_text, values_text
 from .store import EpisodeRecord, Store
 
-__all__ = ["Study", "Stage", "worse_than_nominal", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
+__all__ = ["Study", "Stage", "worse_than_nominal", "nominal_controller_kept", "kept_nominal_note", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
            "format_result", "iteration_line"]
 
@@ -520,15 +520,53 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
             best["objective_episode"] = ({"duration": spec.warmup + spec.eval_seconds,
                                           "window": [spec.warmup, spec.warmup + spec.eval_seconds]} if spec else
                                          {"duration": scenario.duration, "window": list(scenario.window)})
+        kept = nominal_controller_kept(scenario.sense, compare) if scenario.adapter is not None else None
+        if kept is not None:  # the adapted controller lost to the nominal one at the optimal plant: keep the nominal
+            best["controller_source"] = "nominal"
+            best["adapted_controller"] = best["controller"]
+            best["controller_si"] = {**best["controller_si"], **kept[0]}
+            best["controller"] = scenario.typed_controller(best["controller_si"])
+            best["objective"] = kept[1]
+        elif scenario.adapter is not None:
+            best["controller_source"] = "adapted"
     out["best"] = best
     # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop)
     measured = best["confirm"]["J"] if confirm is not None and confirm.ok else best.get("objective")
     scale = max((abs(r.J) for r in store.episodes() if r.ok), default=0.0)
     warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"]), scale),
+                kept_nominal_note(best) if best.get("controller_source") == "nominal" else
                 worse_than_nominal(scenario.sense, out.get("table16", ()))]
     if any(warnings):
         out["warnings"] = [w for w in warnings if w]  # the command line prints them
     return out
+
+
+def nominal_controller_kept(sense, compare):
+    """(nominal controller values SI, its J) when the Table 16 row "optimal
+    plant, nominal controller" beats the "optimal system" (the same plant
+    with the adapted controller, both flown at fixed parameters over the
+    same window), else None: the study then keeps the nominal controller
+    (issue 17: an adapted controller worse than the nominal one in the
+    confirmation is not the study's answer)."""
+    rows = {label: (ctrl, record) for label, _, ctrl, record in compare}
+    if "optimal system" not in rows or "optimal plant, nominal controller" not in rows:
+        return None
+    adapted, nominal = rows["optimal system"][1], rows["optimal plant, nominal controller"]
+    if not (adapted.ok and nominal[1].ok):
+        return None
+    a, n = adapted.J, nominal[1].J
+    better = n < a if sense == "min" else n > a
+    if not better or abs(n - a) <= 1e-9 * max(abs(n), abs(a)):
+        return None
+    return dict(nominal[0]), n
+
+
+def kept_nominal_note(best) -> str:
+    """The warning of a study that kept the nominal controller at its optimal plant."""
+    adapted = ", ".join(f"{k} = {v:.6g}" for k, v in best["adapted_controller"].items())
+    nominal = ", ".join(f"{k} = {v:.6g}" for k, v in best["controller"].items())
+    return (f"at the optimal plant the adapted controller ({adapted}) is worse than the nominal one ({nominal}, "
+            f"J = {best['objective']:.6g}) in the Table 16 confirmation: the study keeps the nominal controller")
 
 
 def worse_than_nominal(sense, table16) -> str:

@@ -297,3 +297,24 @@ def test_two_objectives_at_the_noise_floor_of_the_study_are_not_a_warning():
     observed = {"J": 1.29e-39, "design": {"c": 3.0}, "controller": {}, "iteration": 2}
     assert worse_than_observed("min", 2.41e-36, observed, {"c": 2.9}) != ""  # relative to each other: differ
     assert worse_than_observed("min", 2.41e-36, observed, {"c": 2.9}, scale=2.55e-6) == ""  # the study's scale
+
+
+def test_a_nominal_controller_that_beats_the_adapted_one_at_the_optimal_plant_is_kept():
+    from codesign.episode import EpisodeResult
+    from codesign.study import kept_nominal_note, nominal_controller_kept
+
+    def case(label, ctrl, J):
+        return (label, [0.43, 0.64], ctrl, EpisodeResult.succeeded(J, 40.0, 1.0) if J is not None
+                else EpisodeResult.failed("slack"))
+
+    compare = [case("optimal system", {"theta_sp": 0.192}, 1.064),
+               case("optimal plant, nominal controller", {"theta_sp": 0.1745}, 1.032),
+               case("nominal plant, optimal controller", {"theta_sp": 0.192}, 1.51),
+               case("nominal system", {"theta_sp": 0.1745}, 1.52)]
+    assert nominal_controller_kept("min", compare) == ({"theta_sp": 0.1745}, 1.032)
+    assert nominal_controller_kept("max", compare) is None  # for a maximised index the adapted one is better
+    compare[1] = case("optimal plant, nominal controller", {"theta_sp": 0.1745}, None)
+    assert nominal_controller_kept("min", compare) is None  # a failed nominal episode is not better
+    note = kept_nominal_note({"adapted_controller": {"theta_sp": 11.0}, "controller": {"theta_sp": 10.0},
+                              "objective": 1.032})
+    assert "theta_sp = 11" in note and "theta_sp = 10" in note and "keeps the nominal controller" in note
