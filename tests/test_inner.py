@@ -676,3 +676,56 @@ def test_a_guard_keeps_the_adaptation_out_of_the_region_it_would_explore(cls, se
     grid = ad.basis[:, 0] if cls is RGPAdapter else ad.grid[:, 0]
     assert not ad.reduced_mask[np.argmin(np.abs(grid - proposals.max()))]  # where it hit the limit is left out
     assert ad.best()[0] <= limit and abs(ad.best()[0] - 7.0) <= 2.0
+
+
+def _lagged_plant_optimum(response_lag, seed, T=4.0):
+    """Where RGP-C converges on a plant whose index follows f(p) through a
+    first-order lag of T seconds (f's minimum at p = 0.6, a grid point)."""
+    import math
+
+    from codesign.inner import RGPAdapter
+
+    def f(p):
+        return 1.0 + 4.0 * (p - 0.6) ** 2 + (2.0 * (0.3 - p) if p < 0.3 else 0.0)
+
+    ad = RGPAdapter(["p"], [0.0], [1.0], "min", 0.05, points_per_dim=21, length_scale=0.25, signal_var=0.3,
+                    noise_var=1e-4, tau=1.0, max_rate=0.05, eps_R=0.02, min_time=60, response_lag=response_lag)
+    ad.reset([0.5])
+    rng = np.random.default_rng(seed)
+    y, t, dt = f(0.5), 0.0, 0.05
+    while not ad.converged and t < 600:
+        p = float(ad.propose(t)[0])
+        t += dt
+        y += (1.0 - math.exp(-dt / T)) * (f(p) - y)  # the plant's lag, exact for a held p
+        ad.observe(t, [p], y + 0.01 * rng.standard_normal())
+    assert ad.converged
+    return float(ad.best()[0])
+
+
+def test_rgpc_with_the_response_lag_modelled_converges_onto_the_optimum_of_a_lagged_plant():
+    with_lag = [_lagged_plant_optimum(4.0, seed) for seed in range(5)]
+    without = [_lagged_plant_optimum(0.0, seed) for seed in range(5)]
+    assert all(abs(p - 0.6) < 0.025 for p in with_lag), with_lag  # the grid point of the optimum, every seed
+    assert sum(abs(p - 0.6) > 0.025 for p in without) >= 3, without  # charged to the present point: off by a step
+
+
+def test_response_lag_low_passes_the_measurement_row_and_returns_to_it_after_a_dwell():
+    from codesign.inner.rgpc_filter import RGPCFilter
+
+    X = np.linspace(0, 1, 11)[:, None]
+    filt = RGPCFilter(X, 0.2, 1.0, 1e-3, 1.0, 0.1, response_lag=2.0)
+    filt.reset()
+    filt.update([0.2], 1.0, 0.1)
+    J_a, _ = filt.interpolate([0.2])
+    J_b, _ = filt.interpolate([0.8])
+    _, h, _, _, g, _ = filt.measurement(0.2, [0.8], 1.0)
+    a = np.exp(-0.1 / 2.0)
+    assert np.allclose(g, a * J_a + (1 - a) * J_b)  # the row of the recent path, not of the present point
+    t = 0.1
+    for _ in range(400):  # 40 s = 20 lags at 0.8
+        t += 0.1
+        filt.update([0.8], 1.0, t)
+    _, _, _, _, g, _ = filt.measurement(t + 0.1, [0.8], 1.0)
+    assert np.allclose(g, J_b, atol=1e-8)
+    with pytest.raises(ValueError, match="response_lag"):
+        RGPCFilter(X, response_lag=-1.0)

@@ -270,6 +270,14 @@ class RGPAdapter(GridAdapter):
         Form of the filter's update (default "rank_one", O(s^2));
         "filterpy" runs filterpy's own predict/update (Joseph form, O(s^3)),
         the reference form: the same posterior to rounding, slower.
+    response_lag : float
+        Time constant of the index's response to a parameter change, s
+        (default 0): each J_inst is attributed to the first-order low-pass
+        of the path of the commanded parameters, not to the present point
+        (see :class:`~codesign.inner.rgpc_filter.RGPCFilter`).  Without it
+        the samples a plant gives while it still answers an earlier point
+        are charged to the point it has reached, and a moving adaptation
+        converges off the optimum (docs/inner.md, "Response lag").
     guard_hold : float or None
         After :meth:`avoid`, seconds of heading for the perceived optimum
         before eq 80 selects again and before another avoid counts
@@ -302,7 +310,7 @@ class RGPAdapter(GridAdapter):
                  signal_var=1.0, noise_var=0.01, tau=1.0, prior_mean=None, white_noise=False, K_sel=5.0,
                  max_rate=0.05, select_every=1.0, k_conf=1.96, eps_R=0.01, flatness_scale=None, min_time=None,
                  n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, average_window=None,
-                 guard_hold=None, jitter=1e-8, kalman_update="rank_one", log_scale=(),
+                 guard_hold=None, jitter=1e-8, kalman_update="rank_one", response_lag=0.0, log_scale=(),
                  memory_limit=DEFAULT_MEMORY_LIMIT):
         d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit)
         self.length_scale = check_length_scales(length_scale, d)
@@ -336,6 +344,7 @@ class RGPAdapter(GridAdapter):
                            else check_positive("guard_hold", guard_hold, allow_zero=True))
         self.jitter = check_positive("jitter", jitter)
         self.kalman_update = check_kalman_update(kalman_update)
+        self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
         self.filter = None
         self.hyper = None
 
@@ -363,7 +372,7 @@ class RGPAdapter(GridAdapter):
                           self.signal_var if signal_var is None else signal_var,
                           self.noise_var if noise_var is None else noise_var,
                           self.tau, self.dt, prior_mean, self.white_noise, self.jitter, self.memory_limit,
-                          kalman_update=self.kalman_update)
+                          kalman_update=self.kalman_update, response_lag=self.response_lag)
 
     # -- state -------------------------------------------------------------
     def reset(self, p0) -> None:

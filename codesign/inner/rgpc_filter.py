@@ -97,6 +97,16 @@ class RGPCFilter:
         correction of :meth:`update_scalar`, or filterpy's own
         ``KalmanFilter.predict`` and ``update`` (Joseph form, O(s^3), with
         filterpy's copies of the prior and posterior), the reference form.
+    response_lag : float
+        Time constant T of the plant's response of the index to a parameter
+        change, s (default 0: immediate).  With T > 0 a measurement is
+        attributed to the recent path of the parameters, not to the present
+        point: y_k = g_k x + n_k with g_k the first-order low-pass of the
+        rows J of eq 63 along the path, g_k = a g_(k-1) + (1 - a) J_k,
+        a = exp(-h / T) (and B likewise), in place of J_k in eqs 66 and
+        73-79.  Exact for an index that follows f(p) through a first-order
+        lag (a static map, then the lag); after a dwell of several T at one
+        point, g_k is that point's row again.
 
     Attributes
     ----------
@@ -117,7 +127,7 @@ class RGPCFilter:
 
     def __init__(self, X, length_scale=0.2, signal_var=1.0, noise_var=0.01, tau=1.0, dt=0.025,
                  prior_mean=0.0, white_noise=False, jitter=1e-8, memory_limit=DEFAULT_MEMORY_LIMIT,
-                 symmetrize_every=100, kalman_update="rank_one"):
+                 symmetrize_every=100, kalman_update="rank_one", response_lag=0.0):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if X.ndim != 2 or X.shape[0] < 1 or not np.all(np.isfinite(X)):
             raise ValueError(f"X: expected a finite (s, d) array of basis vectors, got shape {X.shape}")
@@ -138,6 +148,7 @@ class RGPCFilter:
             raise ValueError(f"symmetrize_every: expected an integer >= 0, got {symmetrize_every!r}")
         self.symmetrize_every = int(symmetrize_every)
         self.kalman_update = check_kalman_update(kalman_update)
+        self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
         self.kf = None
         self.L = None  # Cholesky factor of K(X,X) + jitter I, made at the first reset()
 
@@ -179,7 +190,7 @@ class RGPCFilter:
         self.kf = kf
         self.n_updates = 0
         self.psi = 0.0
-        self._prev = None  # (t, y, J, B) of the previous measurement
+        self._prev = None  # (t, y, J, B) of the previous measurement (J, B low-passed with response_lag)
 
     # -- inference (eqs 63-65) -------------------------------------------
     def interpolate(self, u):
@@ -303,6 +314,10 @@ class RGPCFilter:
         """The (z, h, R) of the update for the measurement y at u and time t,
         without applying it.
 
+        With ``response_lag`` T > 0, J and B below are the low-passed
+        g_k = a g_(k-1) + (1 - a) J_k, a = exp(-(t_k - t_(k-1)) / T)
+        (the first measurement after reset() takes J_k itself).
+
         RGP (white_noise, or the first measurement of RGP-C)::
 
             z = y_k - m (1 - J_k 1),       h = J_k,     R = noise_var + B_k
@@ -321,12 +336,18 @@ class RGPCFilter:
         self._require_reset()
         J, B = self.interpolate(u)
         m = self.prior_mean
-        if self.white_noise or self._prev is None:
+        if self._prev is None:
             return y - m + m * J.sum(), J, self.noise_var + B, 0.0, J, B
         t_prev, y_prev, J_prev, B_prev = self._prev
         h_t = (t - t_prev) if t is not None else self.dt
         if not h_t > 0:
             raise ValueError(f"t: measurements must move forward in time, got {t!r} after {t_prev:g}")
+        if self.response_lag > 0:  # the index still answers the recent path: low-pass the rows along it
+            a = math.exp(-h_t / self.response_lag)
+            J = a * J_prev + (1.0 - a) * J
+            B = a * B_prev + (1.0 - a) * B
+        if self.white_noise:
+            return y - m + m * J.sum(), J, self.noise_var + B, 0.0, J, B
         psi = math.exp(-h_t / self.tau)
         y_diff = (y - m) - psi * (y_prev - m)                  # eq 73 about the prior mean
         h_diff = J - psi * J_prev                              # H'_k = J_k - psi J_(k-1)  (F = I)
