@@ -350,7 +350,8 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
     # controller: every parameter as run, the optimum (adapted by the inner loop or a design variable) over them
     controller = dict(scenario.controller)
     controller.update(best.get("controller_si", {}))
-    adapted = set(scenario.adapter.names) if scenario.adapter else set()
+    # the study kept the nominal controller (it beat the adapted one at the optimal plant): not adapted values
+    adapted = set(scenario.adapter.names) if scenario.adapter and best.get("controller_source") != "nominal" else set()
     design_controller = {n for n, k in zip(scenario.design.names, scenario.design.kinds) if k == "controller"} \
         if scenario.design else set()
     si_units = _controller_units(desc, scenario)
@@ -462,7 +463,9 @@ def _objective(result, scenario) -> dict:
     integral = make_objective(scenario.episode_config()).integral
     episode = best.get("objective_episode")
     if episode is not None:
-        how = "fixed-parameter episode at these values (the 'optimal system' row of the Table 16 comparison)"
+        row = ("optimal plant, nominal controller" if best.get("controller_source") == "nominal"  # kept: it won
+               else "optimal system")
+        how = f"fixed-parameter episode at these values (the '{row}' row of the Table 16 comparison)"
     elif best.get("objective") is not None:
         how = "the adaptive confirmation episode"
     else:
