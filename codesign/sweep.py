@@ -50,7 +50,10 @@ def _task(item):
 
 def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, progress=None):
     """Runs the grid; returns a list of (point dict, EpisodeResult) in grid order.
-    Every point's scenario is validated before the first episode starts."""
+    Every point's scenario is validated before the first episode starts.  An
+    axis over a parameter the scenario's inner loop adapts turns the inner
+    loop off: the episodes fly the grid's values, fixed, over the scenario's
+    window."""
     from .executors import SerialExecutor
 
     points, items = [], []
@@ -60,6 +63,8 @@ def run_sweep(scenario_path, axes, mode=None, assignments=(), executor=None, pro
         scenario = load_scenario(scenario_path, mode=mode, assignments=[*assignments, *extra])
         config = scenario.episode_config()
         config.trace_every = 0
+        if config.adapter is not None and set(point) & set(config.adapter.names):
+            config.adapter = None  # a swept controller parameter is flown at the grid's value, not adapted away
         points.append(point)
         items.append((str(scenario.fmu_path()), config))
     results = [None] * len(items)
