@@ -141,6 +141,11 @@ def test_inspect_broken_files_each_with_its_own_message(tmp_path):
 
 # -- every format, read back ---------------------------------------------------------
 
+# the exported theta_sp's origin: the adapted value, or the scenario's own when the study kept the nominal
+# controller (it beat the adapted one at the optimal plant in Table 16)
+ORIGIN = {"adapted": "adapted", "nominal": "default"}
+
+
 def test_json_export(quick_run, exports):
     _, result = quick_run
     best = result["best"]
@@ -152,7 +157,8 @@ def test_json_export(quick_run, exports):
     params = {(p["kind"], p["name"]): p for p in data["parameters"]}
     assert params["plant", "x_cm"]["origin"] == "optimised" and params["plant", "x_cm"]["unit"] == "1"
     theta = params["controller", "theta_sp"]
-    assert theta["origin"] == "adapted" and theta["unit"] == "rad" and theta["typed_unit"] == "deg"
+    assert theta["origin"] == ORIGIN[best["controller_source"]] and theta["unit"] == "rad" and \
+        theta["typed_unit"] == "deg"
     assert theta["typed_value"] == pytest.approx(best["controller"]["theta_sp"], rel=1e-12)
     assert params["flow", "v_x_base"]["unit"] == "m/s"
     obj = data["objective"]
@@ -174,7 +180,8 @@ def test_csv_export(quick_run, exports):
     theta = params["controller", "theta_sp"]
     assert float(theta["value"]) == result["best"]["controller_si"]["theta_sp"]
     assert float(theta["typed_value"]) == pytest.approx(result["best"]["controller"]["theta_sp"], rel=1e-12)
-    assert (theta["unit"], theta["typed_unit"], theta["origin"]) == ("rad", "deg", "adapted")
+    assert (theta["unit"], theta["typed_unit"], theta["origin"]) == \
+        ("rad", "deg", ORIGIN[result["best"]["controller_source"]])
     (J,) = [r for r in rows if r["kind"] == "objective"]
     assert float(J["value"]) == result["best"]["objective"]
     prov = {r["name"]: r["value"] for r in rows if r["kind"] == "provenance"}
@@ -430,7 +437,8 @@ def test_froude_laws_fly_the_lab_trajectory_at_scale(quick_run, tmp_path):
     config.control.perturbation.update(data["flow"])
     outcome = run_episode_on(result["fmu"], config)
     assert outcome.ok, outcome.reason
-    assert outcome.J == pytest.approx(2 * result["best"]["objective"], rel=1e-5)
+    # the same ODE in scaled time: CVODE's own steps differ, so J agrees to its rtol (1e-4), not closer
+    assert outcome.J == pytest.approx(2 * result["best"]["objective"], rel=1e-4)
     assert data["objective"]["expected_value"] == pytest.approx(2 * result["best"]["objective"], rel=1e-12)
 
 

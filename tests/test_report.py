@@ -93,7 +93,8 @@ def test_reruns_reproduce_the_stored_episodes(run_dir):
     assert trace.p.shape == (trace.t.size, 1) and trace.J_inst.size == trace.t.size
     assert np.all((trace.p >= trace.lower - 1e-9) & (trace.p <= trace.upper + 1e-9))  # typed: degrees
     assert trace.snapshots and trace.snapshots[-1][0] == pytest.approx(trace.t[-1])
-    assert trace.best[0] == pytest.approx(run.result["best"]["controller"]["theta_sp"])
+    best = run.result["best"]  # the converged controller (the study may have kept the nominal one instead)
+    assert trace.best[0] == pytest.approx(best.get("adapted_controller", best["controller"])["theta_sp"])
     cases = replay.trace_comparison(run)
     assert [c.case for c in cases] == [row["case"] for row in run.result["table16"]]
     assert all(c.reproduced for c in cases), [(c.J, c.stored_J) for c in cases]
