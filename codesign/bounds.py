@@ -1,10 +1,24 @@
 """The one check of a box of named parameters (inner-loop controller space,
-outer-loop plant design space)."""
+outer-loop plant design space), and of a positive (low, high) interval
+(hyperparameter bounds)."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
-__all__ = ["checked_box"]
+__all__ = ["checked_box", "positive_interval"]
+
+
+def positive_interval(name, value, upper_limit: float = math.inf):
+    """(low, high) as floats with 0 < low < high < upper_limit, both finite; else a ValueError naming it."""
+    try:
+        lo, hi = (float(b) for b in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
+    if not (0.0 < lo < hi < upper_limit) or not math.isfinite(hi):
+        raise ValueError(f"{name}: expected 0 < low < high (finite), got {value!r}")
+    return lo, hi
 
 
 def checked_box(names, lower, upper, what="parameter"):

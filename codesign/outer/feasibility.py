@@ -40,6 +40,7 @@ from scipy.linalg import cho_solve, solve_triangular
 from scipy.optimize import minimize
 from scipy.special import log_ndtr, ndtr, ndtri
 
+from ..bounds import positive_interval
 from ..kernels import se_kernel
 
 __all__ = ["FeasibilityClassifier"]
@@ -50,16 +51,6 @@ _EP_SWEEPS = 500
 _EP_DAMPING = 0.7  # share of the new site parameters taken per parallel sweep
 _EP_TOL = 1e-9  # change of log Z_EP (nats) between sweeps that ends EP
 _LOG_2PI = math.log(2.0 * math.pi)
-
-
-def _bounds(name, value):
-    try:
-        lo, hi = (float(b) for b in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
-    if not (0.0 < lo < hi < math.inf):
-        raise ValueError(f"{name}: expected 0 < low < high (finite), got {value!r}")
-    return lo, hi
 
 
 class FeasibilityClassifier:
@@ -86,8 +77,8 @@ class FeasibilityClassifier:
     """
 
     def __init__(self, lengthscale_bounds=(0.05, 10.0), signal_var_bounds=(1e-2, 1e2), restarts=2):
-        self.lengthscale_bounds = _bounds("lengthscale_bounds", lengthscale_bounds)
-        self.signal_var_bounds = _bounds("signal_var_bounds", signal_var_bounds)
+        self.lengthscale_bounds = positive_interval("lengthscale_bounds", lengthscale_bounds)
+        self.signal_var_bounds = positive_interval("signal_var_bounds", signal_var_bounds)
         if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
             raise ValueError(f"restarts: expected an integer >= 0, got {restarts!r}")
         self.restarts = int(restarts)

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ..bounds import positive_interval
 from ..sense import check_sense
 from .reduction import check_mask, perceived_optimum, tie_tolerance
 
@@ -283,12 +284,7 @@ class DistanceWeightedRegression:
     """
 
     def __init__(self, K_r_bounds=(1e-2, 1e4), scan_points=25, tol=1e-4):
-        try:
-            lo, hi = (float(b) for b in K_r_bounds)
-        except (TypeError, ValueError):
-            raise ValueError(f"K_r_bounds: expected (low, high), got {K_r_bounds!r}") from None
-        if not (0.0 < lo < hi < math.inf):
-            raise ValueError(f"K_r_bounds: expected 0 < low < high (finite), got {K_r_bounds!r}")
+        lo, hi = positive_interval("K_r_bounds", K_r_bounds)
         if isinstance(scan_points, bool) or not isinstance(scan_points, (int, np.integer)) or scan_points < 3:
             raise ValueError(f"scan_points: expected an integer >= 3, got {scan_points!r}")
         if not (tol > 0):

@@ -18,6 +18,7 @@ from scipy.linalg import cho_solve, solve_triangular
 from scipy.linalg.lapack import dtrtri
 from scipy.optimize import minimize
 
+from ..bounds import positive_interval
 from ..kernels import se_kernel
 
 __all__ = ["GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood"]
@@ -115,16 +116,6 @@ def negative_log_marginal_likelihood(theta, diff2, y, noise_var, fit_floor):
     return nll, grad
 
 
-def _check_bounds(name: str, bounds, upper_limit: float = math.inf):
-    try:
-        lo, hi = (float(b) for b in bounds)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected (low, high), got {bounds!r}") from None
-    if not (0.0 < lo < hi < upper_limit) or not math.isfinite(hi):
-        raise ValueError(f"{name}: expected 0 < low < high (finite), got {bounds!r}")
-    return lo, hi
-
-
 class GaussianProcess:
     """GP regression with the ARD squared-exponential kernel of eq 40 on
     unit-cube inputs, standardised outputs, per-observation noise variance
@@ -175,9 +166,9 @@ class GaussianProcess:
             raise ValueError(f"restarts: expected an integer >= 0, got {restarts!r}")
         self.noise = noise
         self.restarts = int(restarts)
-        self.lengthscale_bounds = _check_bounds("lengthscale_bounds", lengthscale_bounds)
-        self.signal_var_bounds = _check_bounds("signal_var_bounds", signal_var_bounds)
-        self.noise_floor_bounds = _check_bounds("noise_floor_bounds", noise_floor_bounds)
+        self.lengthscale_bounds = positive_interval("lengthscale_bounds", lengthscale_bounds)
+        self.signal_var_bounds = positive_interval("signal_var_bounds", signal_var_bounds)
+        self.noise_floor_bounds = positive_interval("noise_floor_bounds", noise_floor_bounds)
         self.standardise = bool(standardise)
         if fixed_hyperparameters is not None:
             fixed = dict(fixed_hyperparameters)

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..bounds import positive_interval
 from .batch_bo import ACQUISITIONS, local_penalisation_batch, maximin_batch, maximin_latin_hypercube
 from .feasibility import FeasibilityClassifier
 from .gdoe import DistanceWeightedRegression, g_optimal_batch, z_test_mask
@@ -125,16 +126,6 @@ def _choice(name, value, options):
     if value not in options:
         raise ValueError(f"{name}: expected one of {', '.join(options)}, got {value!r}")
     return value
-
-
-def _positive_interval(name, value):
-    try:
-        lo, hi = (float(b) for b in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected (low, high), got {value!r}") from None
-    if not (0.0 < lo < hi < math.inf):
-        raise ValueError(f"{name}: expected 0 < low < high (finite), got {value!r}")
-    return (lo, hi)
 
 
 def _flag(name, value):
@@ -395,7 +386,7 @@ class GPBatchBO(_OuterStrategy):
         "k_conf": lambda n, v: _number(n, v),
         "noise": lambda n, v: _choice(n, v, NOISE_MODES),
         "restarts": lambda n, v: _integer(n, v, 0),
-        "lengthscale_bounds": _positive_interval,
+        "lengthscale_bounds": positive_interval,
         "min_distance": lambda n, v: _number(n, v),
         "repeat_designs": _flag,
         "initial_design": lambda n, v: _choice(n, v, INITIAL_DESIGNS),
@@ -538,7 +529,7 @@ class GOptimalDoE(_OuterStrategy):
     _CHECKS = {
         "validation_fraction": lambda n, v: _number(n, v, 0.0, strict=True, maximum=1.0),
         "z_threshold": lambda n, v: _number(n, v),
-        "K_r_bounds": _positive_interval,
+        "K_r_bounds": positive_interval,
         "augment": _flag,
         "exchange_starts": lambda n, v: _integer(n, v, 1),
         "min_validation": lambda n, v: _integer(n, v, 1),
