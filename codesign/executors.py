@@ -603,7 +603,9 @@ class DaskExecutor(_Executor):
             with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
                 self._cluster = distributed.LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, scheduler_kwargs={"allowed_failures": 0}, env=dict(BLAS_ENV),
+                    # no dashboard; its HTTP server on a free port, not 8787 (two local clusters at once)
+                    dashboard_address="127.0.0.1:0", scheduler_kwargs={"allowed_failures": 0, "dashboard": False},
+                    env=dict(BLAS_ENV),
                     silence_logs=logging.ERROR)
             try:
                 self._client = distributed.Client(self._cluster, set_as_default=False)

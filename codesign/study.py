@@ -538,12 +538,14 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
         elif scenario.adapter is not None:
             best["controller_source"] = "adapted"
     out["best"] = best
-    # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop)
-    measured = best["confirm"]["J"] if confirm is not None and confirm.ok else best.get("objective")
+    # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop); a kept
+    # nominal controller's fixed-parameter J is the study's answer itself
+    kept_nominal = best.get("controller_source") == "nominal"
+    measured = (best["confirm"]["J"] if confirm is not None and confirm.ok and not kept_nominal
+                else best.get("objective"))
     scale = max((abs(r.J) for r in store.episodes() if r.ok), default=0.0)
     warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"]), scale),
-                kept_nominal_note(best) if best.get("controller_source") == "nominal" else
-                worse_than_nominal(scenario.sense, out.get("table16", ()))]
+                kept_nominal_note(best) if kept_nominal else worse_than_nominal(scenario.sense, out.get("table16", ()))]
     if any(warnings):
         out["warnings"] = [w for w in warnings if w]  # the command line prints them
     return out

@@ -303,3 +303,11 @@ def test_a_task_failure_becomes_a_failed_episode():
     result = episode_outcome(TaskFailure("crashed", "worker process died (signal 11, SIGSEGV)"))
     assert not result.ok and result.status == "crashed" and result.J is None
     assert result.reason == "worker process died (signal 11, SIGSEGV)"
+
+
+@pytest.mark.slow
+def test_two_local_dask_clusters_at_once_take_no_fixed_port(recwarn):
+    """`--dask local` twice on one machine (two studies, or two test workers): no dashboard on 8787."""
+    with DaskExecutor("local", 1) as first, DaskExecutor("local", 1) as second:
+        assert dict(first.map(square, range(2))) == dict(second.map(square, range(2))) == {0: 0, 1: 1}
+    assert not [w for w in recwarn if "already in use" in str(w.message)]

@@ -320,3 +320,13 @@ def test_a_nominal_controller_that_beats_the_adapted_one_at_the_optimal_plant_is
     note = kept_nominal_note({"adapted_controller": {"theta_sp": 11.0}, "controller": {"theta_sp": 10.0},
                               "objective": 1.032})
     assert "theta_sp = 11" in note and "theta_sp = 10" in note and "keeps the nominal controller" in note
+
+
+def test_no_warning_calls_the_answer_worse_than_an_episode_it_beats(quick_run):
+    """The best design's J (a kept nominal controller's fixed-parameter J included) against the best
+    batch episode: the study warns that its answer is worse only when it is."""
+    result = quick_run.result
+    answer, seen = result["best"]["objective"], result["best_observed"]["J"]
+    worse = [w for w in result.get("warnings", ()) if "is worse than J" in w]
+    elsewhere = result["best_observed"]["design"] != result["best"]["plant"]
+    assert bool(worse) == (answer > seen and elsewhere), (answer, seen, worse)
