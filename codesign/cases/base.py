@@ -91,9 +91,9 @@ class Case(ABC):
     def known_names(self, draft) -> list:
         """The names --set takes for the case."""
 
-    @abstractmethod
     def hint_names(self, draft, command_line: bool) -> list:
-        """Names to suggest beside the FMU's for a misspelt plant name."""
+        """Names to suggest beside the FMU's for a misspelt plant name (by default the case's --set names)."""
+        return self.known_names(draft)
 
     @abstractmethod
     def set_mode(self, draft, reader, where: str, mode) -> None:

@@ -121,9 +121,6 @@ class ExternalCase(Case):
     def known_names(self, draft):
         return list(draft.declared)
 
-    def hint_names(self, draft, command_line):
-        return self.known_names(draft)
-
     def set_mode(self, draft, reader, where, mode):
         raise ScenarioError(reader.source, where, "flight modes are the BAT's; this scenario's plant is external")
 

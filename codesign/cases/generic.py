@@ -141,9 +141,6 @@ class GenericCase(Case):
     def known_names(self, draft):
         return list(draft.names)
 
-    def hint_names(self, draft, command_line):
-        return self.known_names(draft)
-
     def set_mode(self, draft, reader, where, mode):
         raise ScenarioError(reader.source, where, "flight modes are the BAT's; this scenario has a generic [control]")
 
