@@ -28,9 +28,10 @@ driver's (inputs not set) to within 1e-6.
 Then the inputs of real closed-loop episodes: ``scenarios/squarewave.toml``
 and ``scenarios/stationary.toml`` (``--episode-seconds``, default 300 s) are
 run once through ``run_episode`` (timed: the closed loop with its Python
-controller), recording every input vector; ``FMUPlant.step(dt, u_k)`` and the
-C driver (``--replay``) then replay them with the scenario's plant
-parameters.  The closed loop is set against a bare ``FMU2Slave``
+controller), recording every input vector and the flow derivatives the
+episode gives before it (fmi2SetRealInputDerivatives); ``FMUPlant.step(dt,
+u_k)`` and the C driver (``--replay``, ``--derivatives``) then replay both
+with the scenario's plant parameters.  The closed loop is set against a bare ``FMU2Slave``
 doStep+getReal loop over the same FMU and parameters with constant inputs for
 the same simulated time (issue 16: at most 2.5x, and at most 8 right-hand
 sides per control step).
@@ -132,18 +133,31 @@ def run_fmu2slave(md, unzip_dir, seconds, dt, parameters=None, label="fmpy FMU2S
 # -- 5. closed-loop episodes, and their inputs replayed ------------------------------
 
 class RecordingPlant:
-    """An FMUPlant that keeps every input vector and the CVODE statistics of every step."""
+    """An FMUPlant that keeps every input vector, the input derivatives given
+    before it (the flow's, eqs 26-28) and the CVODE statistics of every step."""
 
     def __init__(self, plant):
         self.plant, self.output_names = plant, plant.output_names
         self.inputs, self.rhs, self.steps = [], [], []
+        self.derivative_names, self.derivatives = (), ()
         self.i_steps, self.i_rhs = plant.output_names.index("cvode_steps"), plant.output_names.index("cvode_rhs_evals")
 
     def reset(self, parameters=None):
         return self.plant.reset(parameters)
 
+    def input_derivatives(self, names, order):
+        assert order == 2, "the C driver replays first and second derivatives"
+        set_values = self.plant.input_derivatives(names, order)
+        self.derivative_names = tuple(names)
+
+        def record(values):
+            self.derivatives = tuple(values)
+            set_values(values)
+
+        return record
+
     def step(self, dt, u):
-        self.inputs.append(tuple(u))
+        self.inputs.append((*u, *self.derivatives))
         y = self.plant.step(dt, u)
         self.steps.append(y[self.i_steps])
         self.rhs.append(y[self.i_rhs])
@@ -164,17 +178,23 @@ def run_closed_loop(fmu_path, scenario, seconds):
     mode = f"{scenario} episode"
     res = Result("closed loop run_episode", mode, result.wall_seconds, float(np.mean(rec.steps)),
                  float(np.mean(rec.rhs)), {n: float(final[n]) for n in CHECKED})
-    return res, np.array(rec.inputs), dict(config.plant), config.dt
+    return res, np.array(rec.inputs), rec.derivative_names, dict(config.plant), config.dt
 
 
-def run_plant_replay(fmu_path, parameters, rows, dt, mode) -> Result:
+def run_plant_replay(fmu_path, parameters, rows, derivative_names, dt, mode) -> Result:
+    """FMUPlant.step over recorded rows: the inputs, then the derivatives of derivative_names."""
     i_steps, i_rhs = len(OUTPUTS), len(OUTPUTS) + 1
     steps = rhs = 0.0
+    n_in = len(BAT_INPUTS)
     with FMUPlant(fmu_path, inputs=BAT_INPUTS, outputs=OUTPUTS + STATS) as plant:
         plant.reset(parameters)
         step = plant.step
+        set_derivatives = plant.input_derivatives(derivative_names, 2) if derivative_names else None
+        inputs, derivatives = rows[:, :n_in], rows[:, n_in:]
         t0 = time.perf_counter()
-        for u in rows:
+        for k, u in enumerate(inputs):
+            if set_derivatives is not None:
+                set_derivatives(derivatives[k])
             out = step(dt, u)
             steps += out[i_steps]
             rhs += out[i_rhs]
@@ -214,7 +234,7 @@ def compile_driver(tmp: pathlib.Path) -> pathlib.Path:
 
 
 def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs, replay=None, parameters=None,
-               mode=None) -> Result:
+               mode=None, derivative_names=()) -> Result:
     refs = {v.name: v.valueReference for v in md.modelVariables}
     model = md.coSimulation.modelIdentifier
     cmd = [str(exe),
@@ -229,6 +249,8 @@ def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs, replay
         cmd.append("--set-inputs")
     if replay is not None:
         cmd += ["--replay", str(replay)]
+    if derivative_names:
+        cmd += ["--derivatives", ",".join(str(refs[n]) for n in derivative_names)]
     if parameters:
         cmd += ["--params", ",".join(f"{refs[k]}={float(v)!r}" for k, v in parameters.items())]
     proc = subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -322,7 +344,8 @@ def main(argv=None):
             run_plant(fmu_path, input_values, args.seconds, args.dt, set_inputs=True),
         ]
         for scenario in EPISODES:
-            closed, rows, parameters, dt = run_closed_loop(fmu_path, scenario, args.episode_seconds)
+            closed, rows, derivative_names, parameters, dt = run_closed_loop(fmu_path, scenario,
+                                                                             args.episode_seconds)
             mode = closed.inputs
             replay = tmp / f"{scenario}_inputs.txt"
             np.savetxt(replay, rows, fmt="%.17g")  # the driver reads them back exactly
@@ -330,9 +353,9 @@ def main(argv=None):
             results += [
                 closed,
                 run_fmu2slave(md, unzip_dir, span, dt, parameters, label=CONSTANT, mode=mode),
-                run_plant_replay(fmu_path, parameters, rows, dt, mode),
+                run_plant_replay(fmu_path, parameters, rows, derivative_names, dt, mode),
                 run_driver(exe, md, unzip_dir, input_values, span, dt, set_inputs=False, replay=replay,
-                           parameters=parameters, mode=mode),
+                           parameters=parameters, mode=mode, derivative_names=derivative_names),
             ]
     # in the table the C driver closes each input-mode block
     order = ["fmpy.simulate_fmu", "fmpy FMU2Slave loop", "FMUPlant.step(dt)", "C driver",

@@ -24,6 +24,9 @@
  *   --replay   a text file with one row of input values per step (in the order
  *              of --inputs), written before every step instead (recorded from a
  *              closed-loop episode by bench_fmu.py)
+ *   --derivatives  value references whose first and second time derivatives
+ *              follow the inputs in each --replay row (vr1', vr1'', vr2', ...),
+ *              given by fmi2SetRealInputDerivatives after the inputs
  *   --params   value reference = value pairs set in initialization mode
  *
  * Prints one JSON object on stdout:
@@ -127,7 +130,7 @@ static double now(void)
 int main(int argc, char **argv)
 {
     const char *lib_path = NULL, *model = "BAT", *guid = NULL, *resources = "";
-    const char *outputs = "", *stats = NULL, *inputs = "", *replay = NULL, *params = "";
+    const char *outputs = "", *stats = NULL, *inputs = "", *replay = NULL, *params = "", *derivatives = "";
     double seconds = 3000.0, dt = 0.025;
     int set_inputs = 0;
 
@@ -147,6 +150,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--inputs")) inputs = v;
         else if (!strcmp(a, "--replay")) replay = v;
         else if (!strcmp(a, "--params")) params = v;
+        else if (!strcmp(a, "--derivatives")) derivatives = v;
         else die("unknown option");
         i++;
     }
@@ -164,14 +168,25 @@ int main(int argc, char **argv)
     fmi2ValueReference par_vr[MAX_VARS];
     fmi2Real par[MAX_VARS];
     const int n_par = parse_list(params, par_vr, par);
+    fmi2ValueReference der_vr[2 * MAX_VARS];
+    fmi2Integer der_order[2 * MAX_VARS];
+    const int n_der_vars = parse_list(derivatives, der_vr, NULL);
+    for (int i = n_der_vars - 1; i >= 0; i--) {  /* each value reference twice: orders 1 and 2 */
+        der_vr[2 * i] = der_vr[2 * i + 1] = der_vr[i];
+        der_order[2 * i] = 1;
+        der_order[2 * i + 1] = 2;
+    }
+    const int n_der = 2 * n_der_vars, n_row = n_in + n_der;
     const long n_steps = (long)(seconds / dt + 0.5);
     fmi2Real *rows = NULL;
+    if (n_der && !replay)
+        die("--derivatives needs --replay");
     if (replay) {
         FILE *f = fopen(replay, "r");
         if (!f)
             die("cannot open the --replay file");
-        rows = (fmi2Real *)malloc(sizeof(fmi2Real) * (size_t)(n_steps * n_in));
-        for (long i = 0; i < n_steps * n_in; i++)
+        rows = (fmi2Real *)malloc(sizeof(fmi2Real) * (size_t)(n_steps * n_row));
+        for (long i = 0; i < n_steps * n_row; i++)
             if (fscanf(f, "%lf", &rows[i]) != 1)
                 die("the --replay file has fewer rows than steps");
         fclose(f);
@@ -191,6 +206,8 @@ int main(int argc, char **argv)
     fmi2DoStepTYPE *do_step = (fmi2DoStepTYPE *)symbol(lib, model, "fmi2DoStep");
     fmi2GetRealTYPE *get_real = (fmi2GetRealTYPE *)symbol(lib, model, "fmi2GetReal");
     fmi2SetRealTYPE *set_real = (fmi2SetRealTYPE *)symbol(lib, model, "fmi2SetReal");
+    fmi2SetRealInputDerivativesTYPE *set_derivatives =
+        (fmi2SetRealInputDerivativesTYPE *)symbol(lib, model, "fmi2SetRealInputDerivatives");
     fmi2TerminateTYPE *terminate = (fmi2TerminateTYPE *)symbol(lib, model, "fmi2Terminate");
     fmi2FreeInstanceTYPE *free_instance = (fmi2FreeInstanceTYPE *)symbol(lib, model, "fmi2FreeInstance");
 
@@ -207,8 +224,11 @@ int main(int argc, char **argv)
     double t = 0.0, sum_steps = 0.0, sum_rhs = 0.0;
     const double t0 = now();
     for (long k = 0; k < n_steps; k++) {
-        if (rows)
-            CHECK(set_real(c, in_vr, (size_t)n_in, rows + k * n_in));
+        if (rows) {
+            CHECK(set_real(c, in_vr, (size_t)n_in, rows + k * n_row));
+            if (n_der)
+                CHECK(set_derivatives(c, der_vr, (size_t)n_der, der_order, rows + k * n_row + n_in));
+        }
         else if (set_inputs) {
             /* a changed input is a discontinuity: the FMU restarts CVODE, as in a closed loop */
             in[0] += (k & 1) ? -1e-9 : 1e-9;

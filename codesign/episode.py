@@ -127,6 +127,7 @@ def run_episode(plant, config: EpisodeConfig, wrap_adapter=None) -> EpisodeResul
     """
     parts = case_of(config.control).loop(plant, config)
     controller, control, objective, index_of = parts.controller, parts.control, parts.objective, parts.index_of
+    set_derivatives = parts.derivative_setter(plant)
     dt = config.dt
     n_steps = int(round(config.duration / dt))
     inner = (Adaptation(config, objective.sense, controller, parts.output_index, wrap_adapter)
@@ -154,6 +155,8 @@ def run_episode(plant, config: EpisodeConfig, wrap_adapter=None) -> EpisodeResul
             if adapting:
                 p = inner.propose(t)
             u = control(y, t)
+            if set_derivatives is not None:
+                set_derivatives(t)
             if trace_every and k % trace_every == 0:
                 trace.append((t, *u, *y, *p))
                 if len(trace) >= MAX_TRACE_ROWS:  # a long episode: every other row, so memory stays flat

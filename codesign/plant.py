@@ -591,11 +591,49 @@ class FMUPlant:
             self._check(self._get_name, self._get_outputs())
         return self._outputs
 
+    def input_derivatives(self, names: Sequence[str], order: int = 2):
+        """A setter of the first ``order`` time derivatives of the inputs
+        ``names`` (fmi2SetRealInputDerivatives), or None when this FMU holds
+        its inputs over a step (FMI 3.0 has no input derivatives; model
+        exchange here; or ``canInterpolateInputs`` is false).
+
+        The setter takes the derivatives name by name, orders 1 to ``order``
+        (per second and per second squared, in the inputs' units).  They hold
+        from the current time until set again: the FMU interpolates
+        u(t) = u + u' (t - t0) + u'' (t - t0)^2 / 2 from the time t0 of the
+        value written last.
+        """
+        cs = self.model_description.coSimulation
+        if self.fmi_version != 2 or self.interface != "co_simulation" or cs is None or not cs.canInterpolateInputs:
+            return None
+        refs = [self._io_ref(n, ("input",), "input") for n in names]
+        n = len(refs) * order
+        vrs = (ctypes.c_uint * n)(*[r.info.value_reference for r in refs for _ in range(order)])
+        orders = (ctypes.c_int * n)(*[k for _ in refs for k in range(1, order + 1)])
+        buffer = (ctypes.c_double * n)()
+        view = np.ctypeslib.as_array(buffer)
+        scale = np.repeat([r.unit.scale for r in refs], order)  # a derivative has no offset
+        plain = bool(np.all(scale == 1.0))
+        call = functools.partial(self._fmu.dll.fmi2SetRealInputDerivatives, self._c, vrs, n, orders, buffer)
+        check = self._check
+
+        def set_derivatives(values):
+            if plain:
+                view[:] = values
+            else:
+                np.multiply(values, scale, out=view)
+            check("fmi2SetRealInputDerivatives", call())
+
+        return set_derivatives
+
     def step(self, dt: float, inputs=None) -> np.ndarray:
         """Sets the inputs, advances by dt and returns the outputs (a view into
         the output buffer, overwritten by the next step)."""
         if inputs is not None:
-            self._inputs[:] = inputs
+            try:
+                self._in_val[:] = inputs  # straight into the ctypes buffer: cheaper than the array view
+            except (TypeError, ValueError):  # numpy integers, a broadcast scalar
+                self._inputs[:] = inputs
             self._check(self._set_name, self._set_inputs())
         return self._do_step_and_read(dt)
 
@@ -608,12 +646,14 @@ class FMUPlant:
             self._check("fmi2DoStep", self._do_step(self._c, ctypes.c_double(self.time), ctypes.c_double(dt), 1))
         self.time += dt
         out = self.read()
-        if not np.all(np.isfinite(out)):
+        if not math.isfinite(sum(out.tolist())):  # a sum of floats is finite when all are (cheap per step)
             self._not_finite(out, dt)
         return out
 
     def _not_finite(self, out, dt):
         bad = [n for n, v in zip(self.output_names, out) if not math.isfinite(v)]
+        if not bad:  # finite values whose sum overflowed
+            return
         raise SimulationError(f"outputs stopped being finite at t = {self.time:.6g} s: {', '.join(bad)}",
                               "outputs", 0, self.time - dt, self.log)
 

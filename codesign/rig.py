@@ -49,6 +49,7 @@ def fly(scenario, address, speed=1.0, wait=60.0, say=None) -> RigResult:
     inputs = case.plant_inputs(config.control)
     plant = FMUPlant(fmu, inputs, outputs, instance_name="rig", **(spec.kwargs() if spec is not None else {}))
     parts = case.loop(plant, config)
+    set_derivatives = parts.derivative_setter(plant)
     controller, dt = parts.controller, config.dt
     names = tuple(config.adapter.names) if config.adapter else ()
     p = dict(zip(names, config.adapter.initial)) if config.adapter else {}
@@ -97,6 +98,8 @@ def fly(scenario, address, speed=1.0, wait=60.0, say=None) -> RigResult:
                     p[name] = float(value)
                     controller.set(name, p[name])
             u = parts.control(y, t)
+            if set_derivatives is not None:
+                set_derivatives(t)
             y = plant.step(dt, u).tolist()
             t_end = t + dt
             j = parts.index_of(y, u, t_end)

@@ -1,7 +1,8 @@
-"""The BAT FMU's default integration (rtol 1e-4, the rates' atol = atol / 1 ms,
-docs/bat_model.md, Integration) against a reference at rtol 1e-10: 300 s
-closed-loop square-wave and stationary episodes stay within the bounds stated
-there, and J and the power factor move by less than 0.2 %."""
+"""The BAT FMU's default integration (rtol 1e-4; atol 3e-5 rad on the angles,
+atol / 10 ms on the rates; docs/bat_model.md, Integration) against a
+reference at rtol 1e-10: 300 s closed-loop square-wave and stationary
+episodes stay within the bounds stated there, and J and the power factor
+move by less than 0.2 %."""
 import pathlib
 
 import numpy as np

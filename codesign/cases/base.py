@@ -30,6 +30,10 @@ class LoopParts:
         evaluation window is reported beside J
     expression_errors : an ArithmeticError or ValueError of the control or
         the index ends the episode as "failed" (expressions of a scenario)
+    smooth_inputs : inputs that are smooth functions of time (a flow), whose
+        derivatives a plant that interpolates its inputs is given every step
+    input_derivatives : t -> the first and second time derivatives of the
+        smooth inputs at t, input by input
     """
     controller: object
     control: Callable
@@ -39,6 +43,19 @@ class LoopParts:
     output_index: dict
     means: dict = field(default_factory=dict)
     expression_errors: bool = False
+    smooth_inputs: tuple = ()
+    input_derivatives: Callable | None = None
+
+    def derivative_setter(self, plant):
+        """t -> None giving ``plant`` the smooth inputs' derivatives at t, or
+        None: no smooth inputs, or a plant that holds its inputs over a step
+        (one without ``input_derivatives``, or whose FMU cannot interpolate)."""
+        offer = getattr(plant, "input_derivatives", None)
+        set_values = offer(self.smooth_inputs, 2) if self.smooth_inputs and offer is not None else None
+        if set_values is None:
+            return None
+        derivatives = self.input_derivatives
+        return lambda t: set_values(derivatives(t))
 
 
 class Case(ABC):

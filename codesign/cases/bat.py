@@ -240,9 +240,11 @@ class BatFlight(Case):
             return objective(*[y[i] for i in io])
 
         # a scenario's expression may divide by zero or overflow: a failed episode with its reason
+        # the flow of eqs 26-28 is smooth in time: a plant that interpolates it sees no jump at each step
         return LoopParts(controller, control, objective, index_of, BAT_INPUTS, index,
                          means={"power_factor_mean": index["power_factor"]},
-                         expression_errors=isinstance(objective, ExpressionObjective))
+                         expression_errors=isinstance(objective, ExpressionObjective),
+                         smooth_inputs=BAT_INPUTS[4:], input_derivatives=perturbation.derivatives)
 
     def si_units(self, setup, desc, plant_spec):
         return {}  # the flight controller's parameters are typed in fixed units (CONTROLLER_PARAMETERS)

@@ -42,3 +42,13 @@ class FlowPerturbation:
         return (self.v_x_base + self.v_x0 * c,   # eq 26
                 self.v_y0 * s,                   # eq 27
                 self.v_z0 * c)                   # eq 28
+
+    def derivatives(self, t: float):
+        """First and second time derivatives of eqs 26-28 at t, component by
+        component: (v_x', v_x'', v_y', v_y'', v_z', v_z'')."""
+        w = self.omega
+        wt = w * t
+        s, c = math.sin(wt), math.cos(wt)
+        return (-self.v_x0 * w * s, -self.v_x0 * w * w * c,
+                self.v_y0 * w * c, -self.v_y0 * w * w * s,
+                -self.v_z0 * w * s, -self.v_z0 * w * w * c)

@@ -4,7 +4,7 @@
   generationTool="codesign fmus/bat/variables.py" variableNamingConvention="flat"
   numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="BAT" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="false"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="true"
     canBeInstantiatedOnlyOncePerProcess="false" needsExecutionTool="false"/>
   <UnitDefinitions>
     <Unit name="1"><BaseUnit/>
@@ -208,8 +208,8 @@
     <!-- 54 --><ScalarVariable name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="0.0001" min="1e-12" max="0.01"/>
     </ScalarVariable>
-    <!-- 55 --><ScalarVariable name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="1" start="1e-06" min="1e-14" max="0.01"/>
+    <!-- 55 --><ScalarVariable name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 10 ms (rad/s)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="3e-05" min="1e-14" max="0.01"/>
     </ScalarVariable>
     <!-- 56 --><ScalarVariable name="max_steps" valueReference="56" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="5000.0" min="10.0" max="10000000.0"/>

@@ -102,7 +102,7 @@
     <Float64 name="dPhi0" valueReference="52" description="Initial zenith rate" causality="parameter" variability="fixed" initial="exact" unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     <Float64 name="dPsi0" valueReference="53" description="Initial twist rate" causality="parameter" variability="fixed" initial="exact" unit="rad/s" displayUnit="deg/s" start="0.0" min="-10.0" max="10.0"/>
     <Float64 name="rtol" valueReference="54" description="CVODE relative tolerance" causality="parameter" variability="fixed" initial="exact" unit="1" start="0.0001" min="1e-12" max="0.01"/>
-    <Float64 name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)" causality="parameter" variability="fixed" initial="exact" unit="1" start="1e-06" min="1e-14" max="0.01"/>
+    <Float64 name="atol" valueReference="55" description="CVODE absolute tolerance of the angles (rad); the angular rates get atol / 10 ms (rad/s)" causality="parameter" variability="fixed" initial="exact" unit="1" start="3e-05" min="1e-14" max="0.01"/>
     <Float64 name="max_steps" valueReference="56" description="CVODE internal-step limit per doStep" causality="parameter" variability="fixed" initial="exact" unit="1" start="5000.0" min="10.0" max="10000000.0"/>
     <Float64 name="u_center" valueReference="57" description="Commanded release speed of the centre (forward) tether" causality="input" variability="continuous" unit="m/s" start="0.0"/>
     <Float64 name="u_stbd" valueReference="58" description="Commanded release speed of the starboard tether" causality="input" variability="continuous" unit="m/s" start="0.0"/>

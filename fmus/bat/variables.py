@@ -159,9 +159,9 @@ VARIABLES = [
     # solver
     P("rtol", 1e-4, 1e-12, 1e-2, "1", "solver", "CVODE relative tolerance",
       "closed-loop accuracy against rtol 1e-10 (docs/bat_model.md, Integration)"),
-    P("atol", 1e-6, 1e-14, 1e-2, "1", "solver",
-      "CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s)",
-      "well below state magnitudes; a rate error held 1 ms moves an angle by atol"),
+    P("atol", 3e-5, 1e-14, 1e-2, "1", "solver",
+      "CVODE absolute tolerance of the angles (rad); the angular rates get atol / 10 ms (rad/s)",
+      "closed-loop accuracy against rtol 1e-10; a rate error held 10 ms moves an angle by atol"),
     P("max_steps", 5000, 10, 1e7, "1", "solver", "CVODE internal-step limit per doStep", "bound on internal steps"),
     # inputs
     I("u_center", 0.0, "m/s", "Commanded release speed of the centre (forward) tether"),
@@ -282,7 +282,7 @@ def model_description_xml():
            '  generationTool="codesign fmus/bat/variables.py" variableNamingConvention="flat"',
            '  numberOfEventIndicators="0">',
            '  <CoSimulation modelIdentifier="BAT" canHandleVariableCommunicationStepSize="true"',
-           '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="false"',
+           '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canInterpolateInputs="true"',
            '    canBeInstantiatedOnlyOncePerProcess="false" needsExecutionTool="false"/>',
            '  <UnitDefinitions>']
     out += _shared_blocks()

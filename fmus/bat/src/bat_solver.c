@@ -5,8 +5,13 @@
    Integration): the winches are solved exactly over the held step, CVODE
    integrates the six mechanical states with Adams-Moulton and Newton
    iteration on a difference-quotient Jacobian kept across restarts, and the
-   restart begins with the step that passed at order 1 in the previous one. */
+   restart begins with the step that passed at order 1 in the previous one.
+   The flow, which eqs 26-28 make a smooth function of time, interpolates
+   from the derivatives a master gives, so that it no longer jumps at every
+   step.  The failure conditions are watched in every right-hand side; only a
+   step that may cross one is integrated again with CVODE's root functions. */
 #include <float.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -18,8 +23,10 @@ void bat_log(BatSolver *b, BatStatus status, const char *category, const char *f
 {
     if (!b->log)
         return;
-    /* errors and discards are always reported; the rest only with debug logging */
-    if (!b->logging && status != BAT_ERROR && status != BAT_DISCARD && status != BAT_FATAL)
+    /* errors, discards and the warnings a call returns are always reported; the rest
+       (CVODE's own messages among them) only with debug logging */
+    if (!b->logging && status != BAT_ERROR && status != BAT_DISCARD && status != BAT_FATAL
+        && strcmp(category, "logStatusWarning") != 0)
         return;
     char buffer[1024];
     va_list ap;
@@ -49,8 +56,86 @@ void bat_set_start_values(BatSolver *b)
     b->s.h_start = 0.0;
     b->s.jacobian_age = BAT_JACOBIAN_MAX_AGE;
     b->s.jacobian_calls = 0;
+    memset(b->s.input_derivative, 0, sizeof b->s.input_derivative);
+    memset(b->s.input_anchor, 0, sizeof b->s.input_anchor);
+    b->s.interpolating = 0;
     b->outputs_stale = 1;
     b->needs_reinit = 1;
+}
+
+/* ---- inputs interpolated over the step ------------------------------------ */
+
+#define VARIABLE_INDEX(field) ((int)(offsetof(BatVariables, field) / sizeof(double)))
+static const int SMOOTH_INPUTS[BAT_N_SMOOTH] = {VARIABLE_INDEX(rudder), VARIABLE_INDEX(v_wind_x),
+                                                VARIABLE_INDEX(v_wind_y), VARIABLE_INDEX(v_wind_z)};
+
+/* Slot of variable index k among SMOOTH_INPUTS, -1 if it is held. */
+static int smooth_slot(int k)
+{
+    for (int i = 0; i < BAT_N_SMOOTH; i++)
+        if (SMOOTH_INPUTS[i] == k)
+            return i;
+    return -1;
+}
+
+static double smooth_value(const BatSnapshot *s, int slot, double t)
+{
+    const double tau = t - s->input_anchor[slot];
+    const double *d = s->input_derivative[slot];
+    return ((const double *)&s->v)[SMOOTH_INPUTS[slot]] + tau * (d[0] + 0.5 * tau * d[1]);
+}
+
+/* The variables with the inputs at time t: v itself unless some input interpolates. */
+static const BatVariables *inputs_at(const BatSolver *b, double t, BatVariables *scratch)
+{
+    if (!b->s.interpolating)
+        return &b->s.v;
+    *scratch = b->s.v;
+    for (int i = 0; i < BAT_N_SMOOTH; i++)
+        ((double *)scratch)[SMOOTH_INPUTS[i]] = smooth_value(&b->s, i, t);
+    return scratch;
+}
+
+/* Moves an interpolating input's anchor to the current time (its value to
+   where the polynomial has taken it). */
+static void reanchor(BatSnapshot *s, int slot)
+{
+    ((double *)&s->v)[SMOOTH_INPUTS[slot]] = smooth_value(s, slot, s->time);
+    s->input_anchor[slot] = s->time;
+}
+
+static void update_interpolating(BatSnapshot *s)
+{
+    s->interpolating = 0;
+    for (int i = 0; i < BAT_N_SMOOTH; i++)
+        for (int j = 0; j < BAT_MAX_INPUT_ORDER; j++)
+            if (s->input_derivative[i][j] != 0.0)
+                s->interpolating = 1;
+}
+
+/* ---- failure conditions ------------------------------------------------- */
+
+/* Smallest zenith the coordinates of eq 9 represent: at Phi = 0 azimuth and
+   twist turn about the same axis and the mass matrix is singular. */
+#define MIN_ZENITH 0.01
+/* Beyond a quarter turn of twist the three tethers would cross each other. */
+#define MAX_TWIST 1.5707963267948966
+#define N_ROOTS 4
+
+/* Tether tension, altitude of the centre of mass, zenith and twist margins:
+   the model is valid while all four are positive. */
+static void failure_margins(const BatSolver *b, const double x[BAT_NX], const BatEval *ev, double g[N_ROOTS])
+{
+    const double *r = b->d.r_cm;
+    g[0] = ev->tension;
+    g[1] = ev->pB[2] + ev->R[6] * r[0] + ev->R[7] * r[1] + ev->R[8] * r[2];
+    g[2] = x[1] - MIN_ZENITH;
+    g[3] = MAX_TWIST - fabs(x[0] + x[2]);
+}
+
+static int any_crossed(const double g[N_ROOTS])
+{
+    return !(g[0] > 0.0 && g[1] > 0.0 && g[2] > 0.0 && g[3] > 0.0);
 }
 
 /* ---- CVODE callbacks --------------------------------------------------- */
@@ -67,8 +152,16 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
 {
     BatSolver *b = (BatSolver *)user;
     double x[BAT_NX], xdot[BAT_NX];
+    BatVariables scratch;
+    BatEval ev;
     full_state(b, t, N_VGetArrayPointer(y), x);
-    bat_rhs(&b->s.v, &b->d, x, xdot, NULL);
+    bat_rhs(inputs_at(b, t, &scratch), &b->d, x, xdot, &ev);
+    if (!b->roots_on && !b->margin_crossed) {
+        /* every evaluation is a sample of the failure conditions, at least one per internal step */
+        double g[N_ROOTS];
+        failure_margins(b, x, &ev, g);
+        b->margin_crossed = any_crossed(g);
+    }
     double *f = N_VGetArrayPointer(ydot);
     for (int i = 0; i < BAT_NM; i++) {
         f[i] = xdot[i];
@@ -92,13 +185,15 @@ static int jacobian(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user
     if (s->jacobian_age >= BAT_JACOBIAN_MAX_AGE || s->jacobian_calls > 0) {
         const double *yv = N_VGetArrayPointer(y), *f0 = N_VGetArrayPointer(fy);
         const double sqrt_eps = sqrt(DBL_EPSILON);
+        BatVariables scratch;
+        const BatVariables *v = inputs_at(b, t, &scratch);
         for (int j = 0; j < BAT_NM; j++) {
             double x[BAT_NX], xdot[BAT_NX];
             full_state(b, t, yv, x);
             /* angles and rates are of order 1 (rad, rad/s) */
             const double increment = sqrt_eps * fmax(fabs(yv[j]), 0.1);
             x[j] += increment;
-            bat_rhs(&s->v, &b->d, x, xdot, NULL);
+            bat_rhs(v, &b->d, x, xdot, NULL);
             b->jacobian_rhs_evals++;
             for (int i = 0; i < BAT_NM; i++)
                 s->jacobian[j * BAT_NM + i] = (xdot[i] - f0[i]) / increment;
@@ -112,26 +207,16 @@ static int jacobian(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user
     return 0;
 }
 
-/* Smallest zenith the coordinates of eq 9 represent: at Phi = 0 azimuth and
-   twist turn about the same axis and the mass matrix is singular. */
-#define MIN_ZENITH 0.01
-/* Beyond a quarter turn of twist the three tethers would cross each other. */
-#define MAX_TWIST 1.5707963267948966
-#define N_ROOTS 4
-
-/* Root functions: tether tension, altitude of the centre of mass, zenith, twist. */
+/* Root functions: the failure margins. */
 static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
 {
     BatSolver *b = (BatSolver *)user;
     double x[BAT_NX], xdot[BAT_NX];
+    BatVariables scratch;
     BatEval ev;
     full_state(b, t, N_VGetArrayPointer(y), x);
-    bat_rhs(&b->s.v, &b->d, x, xdot, &ev);
-    const double *r = b->d.r_cm;
-    g[0] = ev.tension;
-    g[1] = ev.pB[2] + ev.R[6] * r[0] + ev.R[7] * r[1] + ev.R[8] * r[2];
-    g[2] = x[1] - MIN_ZENITH;
-    g[3] = MAX_TWIST - fabs(x[0] + x[2]);
+    bat_rhs(inputs_at(b, t, &scratch), &b->d, x, xdot, &ev);
+    failure_margins(b, x, &ev, g);
     return 0;
 }
 
@@ -188,7 +273,7 @@ int bat_solver_create(BatSolver *b)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
-    CVodeRootInit(b->cvode, N_ROOTS, cvode_roots);
+    b->roots_on = 0;
     return 0;
 }
 
@@ -203,6 +288,8 @@ void bat_solver_free(BatSolver *b)
     b->cvode = NULL; b->LS = NULL; b->J = NULL; b->y = NULL; b->abstol = NULL; b->ctx = NULL;
 }
 
+/* A rate error held this long moves an angle by the angles' atol: the rates' atol is atol / this. */
+#define ATOL_RATE_TIME 1e-2
 static int solver_reinit(BatSolver *b)
 {
     memcpy(N_VGetArrayPointer(b->y), b->s.x, BAT_NM * sizeof(double));
@@ -213,26 +300,60 @@ static int solver_reinit(BatSolver *b)
        right-hand sides) or the last step (taken at a higher order, it fails
        the order-1 error test) */
     CVodeSetInitStep(b->cvode, b->s.h_start);
-    /* per component: the angles atol, the rates atol / 1 ms */
+    /* per component: the angles atol, the rates atol / 10 ms */
     double *abstol = N_VGetArrayPointer(b->abstol);
     for (int i = 0; i < 3; i++) {
         abstol[i] = b->s.v.atol;
-        abstol[3 + i] = b->s.v.atol / 1e-3;
+        abstol[3 + i] = b->s.v.atol / ATOL_RATE_TIME;
     }
     CVodeSVtolerances(b->cvode, b->s.v.rtol, b->abstol);
     CVodeSetMaxNumSteps(b->cvode, (long)b->s.v.max_steps);
-    /* the roots are failure conditions; report them only when crossed downward */
-    int direction[N_ROOTS] = {-1, -1, -1, -1};
-    CVodeSetRootDirection(b->cvode, direction);
     b->needs_reinit = 0;
     return 0;
+}
+
+/* CVODE's root functions on or off (off: the right-hand side watches the margins). */
+static int set_roots(BatSolver *b, int on)
+{
+    if (b->roots_on == on)
+        return 0;
+    if (CVodeRootInit(b->cvode, on ? N_ROOTS : 0, on ? cvode_roots : NULL) != CV_SUCCESS)
+        return 1;
+    if (on) {
+        /* the roots are failure conditions; report them only when crossed downward */
+        int direction[N_ROOTS] = {-1, -1, -1, -1};
+        CVodeSetRootDirection(b->cvode, direction);
+    }
+    b->roots_on = on;
+    return 0;
+}
+
+/* The outputs of state x at time t, written into *out (the inputs at t when they interpolate). */
+static void outputs_at(const BatSolver *b, double t, const double x[BAT_NX], BatVariables *out)
+{
+    const BatVariables *v = inputs_at(b, t, out);
+    if (v != out)
+        *out = *v;
+    bat_outputs(out, &b->d, x);
+}
+
+/* Copies the outputs of *from into the instance's variables (its inputs keep their anchored values). */
+static void take_outputs(BatSolver *b, const BatVariables *from)
+{
+    const double *src = (const double *)from;
+    double *dst = (double *)&b->s.v;
+    for (int i = 0; i < BAT_N_VARIABLES; i++)
+        if (BAT_VARIABLE_INFO[i].causality == BAT_OUTPUT)
+            dst[i] = src[i];
+    b->outputs_stale = 0;
 }
 
 static void refresh_outputs(BatSolver *b)
 {
     if (b->outputs_stale) {
-        bat_outputs(&b->s.v, &b->d, b->s.x);
-        b->outputs_stale = 0;
+        BatVariables out;
+        outputs_at(b, b->s.time, b->s.x, &out);
+        take_outputs(b, &out);
     }
 }
 
@@ -326,7 +447,8 @@ BatStatus bat_get_values(BatSolver *b, const char *function, const unsigned vr[]
         const int k = bat_vr_index(vr[i]);
         if (k < 0)
             return bat_fail(b, "%s: unknown value reference", function);
-        value[i] = values[k];
+        const int slot = b->s.interpolating ? smooth_slot(k) : -1;
+        value[i] = slot >= 0 ? smooth_value(&b->s, slot, b->s.time) : values[k];
     }
     return BAT_OK;
 }
@@ -352,7 +474,17 @@ BatStatus bat_set_values(BatSolver *b, const char *function, const unsigned vr[]
             bat_log(b, BAT_ERROR, "logStatusError", "%s: %s = %g is not finite", function, info->name, value[i]);
             return BAT_ERROR;
         }
-        if (values[k] != value[i]) {
+        const int slot = b->s.interpolating ? smooth_slot(k) : -1;
+        if (slot >= 0) {
+            /* the value holds from now on: the polynomial starts again here */
+            const double extrapolated = smooth_value(&b->s, slot, b->s.time);
+            values[k] = value[i];
+            b->s.input_anchor[slot] = b->s.time;
+            if (extrapolated != value[i]) {
+                b->outputs_stale = 1;
+                b->needs_reinit = 1;
+            }
+        } else if (values[k] != value[i]) {
             /* an unchanged value is no discontinuity: keep CVODE's history */
             values[k] = value[i];
             b->outputs_stale = 1;
@@ -360,6 +492,48 @@ BatStatus bat_set_values(BatSolver *b, const char *function, const unsigned vr[]
         }
     }
     return BAT_OK;
+}
+
+BatStatus bat_set_input_derivatives(BatSolver *b, const char *function, const unsigned vr[], size_t nvr,
+                                    const int order[], const double value[])
+{
+    BatStatus status = BAT_OK;
+    for (size_t i = 0; i < nvr; i++) {
+        const int k = bat_vr_index(vr[i]);
+        if (k < 0)
+            return bat_fail(b, "%s: unknown value reference", function);
+        const BatVariableInfo *info = &BAT_VARIABLE_INFO[k];
+        if (info->causality != BAT_INPUT) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: %s is not an input", function, info->name);
+            return BAT_ERROR;
+        }
+        if (order[i] < 1 || order[i] > BAT_MAX_INPUT_ORDER) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: %s: derivative order %d; BAT interpolates inputs from "
+                    "their first and second derivatives", function, info->name, (int)order[i]);
+            return BAT_ERROR;
+        }
+        if (!isfinite(value[i])) {
+            bat_log(b, BAT_ERROR, "logStatusError", "%s: the derivative of %s = %g is not finite", function,
+                    info->name, value[i]);
+            return BAT_ERROR;
+        }
+        const int slot = smooth_slot(k);
+        if (slot < 0) {
+            bat_log(b, BAT_WARNING, "logStatusWarning", "%s: %s is held over each step (eq 5 is solved exactly "
+                    "for held winch commands); its derivative is ignored", function, info->name);
+            status = BAT_WARNING;
+            continue;
+        }
+        double *d = &b->s.input_derivative[slot][order[i] - 1];
+        if (*d != value[i]) {
+            reanchor(&b->s, slot);
+            *d = value[i];
+            update_interpolating(&b->s);
+            b->outputs_stale = 1;
+            b->needs_reinit = 1;
+        }
+    }
+    return status;
 }
 
 /* ---- FMU state ------------------------------------------------------------ */
@@ -426,34 +600,30 @@ static BatStatus discard(BatSolver *b, const char *reason, double t)
     return BAT_DISCARD;
 }
 
-BatStatus bat_do_step(BatSolver *b, double t, double h)
+/* Not a status: the step may cross a failure condition, integrate it again with the root functions. */
+#define ATTEMPT_AGAIN_WITH_ROOTS 100
+
+/* One integration of the step from the instance's state.  Without root
+   functions the right-hand side and the end state watch the failure
+   margins, and any doubt (a margin crossed, a CVODE failure, a state that is
+   not finite) asks for the attempt with them, from the step's start, which
+   locates the crossing and reports it.  A step that crosses nothing gives
+   the same result either way. */
+static int attempt(BatSolver *b, double t, double h, int with_roots, long *steps, long *rhs_evals)
 {
-    const char *api = b->api;
     char reason[256];
-    if (b->s.phase != PHASE_STEP) {
-        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep is allowed only after %sExitInitializationMode", api, api);
-        return BAT_ERROR;
-    }
-    if (b->s.terminated) {
-        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep after a discarded step: reset or restore a state first", api);
-        return BAT_ERROR;
-    }
-    if (!(h > 0.0)) {
-        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep: the communication step size must be positive", api);
-        return BAT_ERROR;
-    }
-    if (fabs(t - b->s.time) > 1e-9 * (1.0 + fabs(t))) {
-        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep at t = %.9g s but the FMU is at t = %.9g s", api, t, b->s.time);
-        return BAT_ERROR;
-    }
+    if (with_roots)
+        b->needs_reinit = 1;
     const int restart = b->needs_reinit;
-    if (restart) {
-        if (solver_reinit(b))
-            return bat_fail(b, "CVodeReInit failed%s", "");
+    if (restart && solver_reinit(b))
+        return bat_fail(b, "CVodeReInit failed%s", "");
+    if (set_roots(b, with_roots))
+        return bat_fail(b, "CVodeRootInit failed%s", "");
+    if (with_roots) {
         /* CVODE detects sign changes only; new inputs can start the step invalid */
         double g[N_ROOTS];
         cvode_roots(t, b->y, g, b);
-        if (g[0] <= 0.0 || g[1] <= 0.0 || g[2] <= 0.0 || g[3] <= 0.0) {
+        if (any_crossed(g)) {
             refresh_outputs(b);
             return discard(b, failure_reason(g, reason, sizeof reason, &b->s.v), t);
         }
@@ -461,6 +631,7 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
     if (b->s.jacobian_age < BAT_JACOBIAN_MAX_AGE)
         b->s.jacobian_age++;
     b->s.jacobian_calls = 0;
+    b->margin_crossed = 0;
     long steps0 = 0, rhs0 = 0, steps1 = 0, rhs1 = 0;
     const long jacobian_rhs0 = b->jacobian_rhs_evals;
     CVodeGetNumSteps(b->cvode, &steps0);
@@ -471,24 +642,37 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
     const int flag = CVode(b->cvode, t_end, b->y, &t_reached, CV_NORMAL);
     CVodeGetNumSteps(b->cvode, &steps1);
     CVodeGetNumRhsEvals(b->cvode, &rhs1);
-    b->s.v.cvode_steps = (double)(steps1 - steps0);
+    *steps += steps1 - steps0;
+    /* the model's evaluations: CVODE's and those of the Jacobian */
+    *rhs_evals += (rhs1 - rhs0) + (b->jacobian_rhs_evals - jacobian_rhs0);
     if (restart && steps1 > 0) {
         realtype h_first;
         CVodeGetActualInitStep(b->cvode, &h_first);
         b->s.h_start = h_first;
     }
-    /* the model's evaluations: CVODE's and those of the Jacobian */
-    const long rhs_evals = (rhs1 - rhs0) + (b->jacobian_rhs_evals - jacobian_rhs0);
-    b->s.v.cvode_rhs_evals = (double)rhs_evals;
-    bat_log(b, BAT_OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations", t_end, steps1 - steps0, rhs_evals);
 
     double x[BAT_NX];
     full_state(b, t_reached, N_VGetArrayPointer(b->y), x);
+    int finite = 1;
     for (int i = 0; i < BAT_NX; i++)
-        if (!isfinite(x[i])) {
-            b->needs_reinit = 1;
-            return discard(b, "the state is no longer finite (the simulation diverged)", b->s.time);
-        }
+        finite = finite && isfinite(x[i]);
+    if (!with_roots) {
+        if (flag < 0 || !finite || b->margin_crossed)
+            return ATTEMPT_AGAIN_WITH_ROOTS;
+        BatVariables out;
+        outputs_at(b, t_end, x, &out);
+        if (!(out.tension > 0.0 && out.z > 0.0 && out.Phi > MIN_ZENITH && fabs(out.twist) < MAX_TWIST))
+            return ATTEMPT_AGAIN_WITH_ROOTS;
+        memcpy(b->s.x, x, sizeof b->s.x);
+        b->s.time = t_end;
+        b->s.last_successful_time = t_end;
+        take_outputs(b, &out);
+        return BAT_OK;
+    }
+    if (!finite) {
+        b->needs_reinit = 1;
+        return discard(b, "the state is no longer finite (the simulation diverged)", b->s.time);
+    }
     memcpy(b->s.x, x, sizeof b->s.x);
     b->s.time = t_reached;
     b->outputs_stale = 1;
@@ -509,5 +693,36 @@ BatStatus bat_do_step(BatSolver *b, double t, double h)
     }
     b->s.time = t_end;
     b->s.last_successful_time = t_end;
+    refresh_outputs(b);
     return BAT_OK;
+}
+
+BatStatus bat_do_step(BatSolver *b, double t, double h)
+{
+    const char *api = b->api;
+    if (b->s.phase != PHASE_STEP) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep is allowed only after %sExitInitializationMode", api, api);
+        return BAT_ERROR;
+    }
+    if (b->s.terminated) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep after a discarded step: reset or restore a state first", api);
+        return BAT_ERROR;
+    }
+    if (!(h > 0.0)) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep: the communication step size must be positive", api);
+        return BAT_ERROR;
+    }
+    if (fabs(t - b->s.time) > 1e-9 * (1.0 + fabs(t))) {
+        bat_log(b, BAT_ERROR, "logStatusError", "%sDoStep at t = %.9g s but the FMU is at t = %.9g s", api, t, b->s.time);
+        return BAT_ERROR;
+    }
+    long steps = 0, rhs_evals = 0;
+    int status = attempt(b, t, h, 0, &steps, &rhs_evals);
+    if (status == ATTEMPT_AGAIN_WITH_ROOTS)
+        status = attempt(b, t, h, 1, &steps, &rhs_evals);
+    b->s.v.cvode_steps = (double)steps;
+    b->s.v.cvode_rhs_evals = (double)rhs_evals;
+    bat_log(b, BAT_OK, "logSolver", "t = %g: %ld steps, %ld rhs evaluations%s", t + h, steps, rhs_evals,
+            b->roots_on ? " (integrated again with the root functions)" : "");
+    return (BatStatus)status;
 }

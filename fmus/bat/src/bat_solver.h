@@ -2,8 +2,10 @@
    (fmi3_bat.c) co-simulation wrappers: instance phases, variable access,
    parameter checks at the end of initialization, SUNDIALS CVODE inside the
    communication step (Adams-Moulton with Newton iteration on the six
-   mechanical states, the winches integrated exactly over the held step, root
-   functions for the failure conditions) and FMU state snapshots.
+   mechanical states, the winches integrated exactly over the held step, the
+   flow and rudder interpolated from their time derivatives when the master
+   gives them, root functions for the failure conditions) and FMU state
+   snapshots.
 
    The wrappers own memory allocation and translate the BatStatus values,
    which equal the fmi2Status and fmi3Status codes, to their API.  Messages
@@ -26,6 +28,11 @@
    (tether lengths and speeds, x[6..11]) have a closed form over a step with
    held commands (eq 5 with the first-order lag). */
 #define BAT_NM 6
+/* Inputs that interpolate over a step from their first and second time
+   derivatives (fmi2SetRealInputDerivatives): rudder, v_wind_x, v_wind_y,
+   v_wind_z.  The winch commands stay held: eq 5 is solved exactly for them. */
+#define BAT_N_SMOOTH 4
+#define BAT_MAX_INPUT_ORDER 2
 /* A Jacobian older than this many doSteps is recomputed at the next restart. */
 #define BAT_JACOBIAN_MAX_AGE 20
 
@@ -48,6 +55,11 @@ typedef struct {
     double jacobian[BAT_NM * BAT_NM];
     int jacobian_age;     /* doSteps since it was computed; >= BAT_JACOBIAN_MAX_AGE: none */
     int jacobian_calls;   /* CVODE's requests in the current doStep */
+    /* u(t) = u + d1 (t - t0) + d2 (t - t0)^2 / 2 for the BAT_N_SMOOTH inputs,
+       u their value in v and t0 the time it was set */
+    double input_derivative[BAT_N_SMOOTH][BAT_MAX_INPUT_ORDER];
+    double input_anchor[BAT_N_SMOOTH];
+    int interpolating;    /* some input derivative is nonzero */
 } BatSnapshot;
 
 /* Receives one formatted log message. */
@@ -68,14 +80,16 @@ typedef struct {
     SUNMatrix J;
     SUNLinearSolver LS;
     N_Vector abstol;
+    int roots_on;         /* CVODE's root functions are active (see bat_do_step) */
+    int margin_crossed;   /* a right-hand side in this attempt saw a failure condition */
     long jacobian_rhs_evals; /* right-hand sides spent on Jacobians, all told */
 } BatSolver;
 
 /* Serialized snapshot: a magic number, then the BatSnapshot. */
-#define BAT_SNAPSHOT_MAGIC 0x42415432u /* "BAT2" */
+#define BAT_SNAPSHOT_MAGIC 0x42415433u /* "BAT3" */
 #define BAT_SERIALIZED_SIZE (sizeof(unsigned) + sizeof(BatSnapshot))
 
-/* Errors and discards are always passed on; the rest only with debug logging. */
+/* Errors, discards and logStatusWarning are always passed on; the rest only with debug logging. */
 void bat_log(BatSolver *b, BatStatus status, const char *category, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 4, 5)))
@@ -107,6 +121,10 @@ int bat_vr_index(unsigned vr);
 
 BatStatus bat_get_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, double value[]);
 BatStatus bat_set_values(BatSolver *b, const char *function, const unsigned vr[], size_t nvr, const double value[]);
+/* First or second time derivatives of inputs (FMI 2.0 fmi2SetRealInputDerivatives);
+   BAT_WARNING when a winch command's derivative is ignored. */
+BatStatus bat_set_input_derivatives(BatSolver *b, const char *function, const unsigned vr[], size_t nvr,
+                                    const int order[], const double value[]);
 
 /* One communication step from t to t + h.  BAT_DISCARD on a failure
    condition, with s.last_successful_time where the step stopped and

@@ -65,7 +65,7 @@ typedef struct {
     double dPhi0; /* [rad/s] Initial zenith rate */
     double dPsi0; /* [rad/s] Initial twist rate */
     double rtol; /* [1] CVODE relative tolerance */
-    double atol; /* [1] CVODE absolute tolerance of the angles (rad); the angular rates get atol / 1 ms (rad/s) */
+    double atol; /* [1] CVODE absolute tolerance of the angles (rad); the angular rates get atol / 10 ms (rad/s) */
     double max_steps; /* [1] CVODE internal-step limit per doStep */
     double u_center; /* [m/s] Commanded release speed of the centre (forward) tether */
     double u_stbd; /* [m/s] Commanded release speed of the starboard tether */
@@ -169,7 +169,7 @@ static const BatVariableInfo BAT_VARIABLE_INFO[BAT_N_VARIABLES] = {
     {"dPhi0", 52u, BAT_PARAMETER, 0.0, -10.0, 10.0},
     {"dPsi0", 53u, BAT_PARAMETER, 0.0, -10.0, 10.0},
     {"rtol", 54u, BAT_PARAMETER, 0.0001, 1e-12, 0.01},
-    {"atol", 55u, BAT_PARAMETER, 1e-06, 1e-14, 0.01},
+    {"atol", 55u, BAT_PARAMETER, 3e-05, 1e-14, 0.01},
     {"max_steps", 56u, BAT_PARAMETER, 5000.0, 10.0, 10000000.0},
     {"u_center", 57u, BAT_INPUT, 0.0, -HUGE_VAL, HUGE_VAL},
     {"u_stbd", 58u, BAT_INPUT, 0.0, -HUGE_VAL, HUGE_VAL},
