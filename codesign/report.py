@@ -51,6 +51,7 @@ figcaption { font-size: .92em; color: #333; margin-top: 6px; max-width: 980px; }
 figcaption .ref { color: #777; }
 pre { background: #f4f4f1; border: 1px solid #e4e4e0; padding: 10px 12px; overflow-x: auto; font-size: .85em; }
 ul.notes li { margin: 3px 0; color: #6a4a00; }
+p.note { color: #6a4a00; }
 dl.facts { display: grid; grid-template-columns: max-content auto; gap: 2px 16px; font-size: .92em; }
 dl.facts dt { color: #555; }
 dl.facts dd { margin: 0; }
@@ -268,11 +269,20 @@ def _table16(run):
         body.append([_e(row["case"]), *[_num(row["plant"][n], 4) for n in plant_names],
                      *[_num(row["controller"][n], 4) for n in ctrl_names],
                      _num(J, 5) if J is not None else f"failed: {_e(row.get('reason', ''))}", change])
-        classes.append("best" if row["case"] == "optimal system" else "")
-    better = "negative" if (run.result or {}).get("objective", {}).get("sense") == "min" else "positive"
+    minimise = (run.result or {}).get("objective", {}).get("sense") == "min"
+    flown = [r for r in table if r.get("J") is not None]
+    top = (min if minimise else max)(flown, key=lambda r: r["J"]) if flown else None
+    classes = ["best" if row is top else "" for row in table]
     caption = ("Each design run at fixed parameters for the adaptive episodes' warm-up plus evaluation window "
-               "(the dissertation's Table 16). J: " + _e(_objective_name(run)) + f"; a {better} change is better.")
-    return _table(head, body, table_id="table16-table", caption=caption, row_classes=classes)
+               "(the dissertation's Table 16). J: " + _e(_objective_name(run))
+               + f"; a {'negative' if minimise else 'positive'} change is better; the best row is marked.")
+    html = _table(head, body, table_id="table16-table", caption=caption, row_classes=classes)
+    if top is not None and top["case"] != "optimal system":
+        # the study's own explanation (kept nominal controller, or a row that beats its design)
+        why = [w for w in (run.result or {}).get("warnings", ()) if "Table 16" in w]
+        html += ('\n<p class="note" id="table16-note">The optimal system is not the best row: '
+                 + _e(why[0] if why else f"the {top['case']} has the best J") + ".</p>")
+    return html
 
 
 def _figure_html(number, info: FigureInfo):

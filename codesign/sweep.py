@@ -146,10 +146,15 @@ def format_table(rows, value="J") -> str:
     return "\n".join(lines)
 
 
-def failure_lines(rows) -> list:
-    """One line per failed point of the grid: its values and the reason."""
-    return [f"- failed at {', '.join(f'{k} = {v:g}' for k, v in point.items())}: {result.reason}"
-            for point, result in rows if not result.ok]
+def failure_lines(rows, limit: int = 12) -> list:
+    """One line per failed point of the grid (its values and the reason), the
+    first ``limit`` of them and a count of the rest (sweep.csv has them all)."""
+    failed = [(point, result) for point, result in rows if not result.ok]
+    lines = [f"- failed at {', '.join(f'{k} = {v:g}' for k, v in point.items())}: {result.reason}"
+             for point, result in failed[:limit]]
+    if len(failed) > limit:
+        lines.append(f"- and {len(failed) - limit} more failed points (sweep.csv lists every one with its reason)")
+    return lines
 
 
 def best(rows, sense):

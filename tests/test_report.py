@@ -8,6 +8,7 @@ made for the module; the figures their stores cannot give (2D inner loops, 1D
 and 3D design spaces) are drawn from synthetic data.
 """
 import base64
+import html
 import io
 import json
 import logging
@@ -242,6 +243,13 @@ def test_report_is_self_contained(report, run_dir):
         assert f"<td>{row['reduced_percent']:.2f}</td>" in text
     for row in result["table16"]:
         assert row["case"] in text
+    # the best row is marked, and a report whose best row is not the optimal system says why
+    top = min((r for r in result["table16"] if r["J"] is not None), key=lambda r: r["J"])  # J is minimised
+    assert re.search(r'<tr class="best"><td class="l">([^<]+)</td>', text).group(1) == top["case"]
+    note = re.search(r'<p class="note" id="table16-note">([^<]+)</p>', text)
+    assert (note is not None) == (top["case"] != "optimal system")
+    if note is not None:  # the study's own reason, from its warnings
+        assert any(html.escape(w) in note.group(1) for w in result.get("warnings", ()) if "Table 16" in w)
     for caption in ("Fig 30", "Fig 16", "Fig 17", "Fig 21", "Fig 19", "Fig 24", "Fig 18"):
         assert caption in text, caption
 
