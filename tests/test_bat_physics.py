@@ -100,6 +100,19 @@ def test_mirrored_inputs_and_flow_give_mirrored_trajectories(bat_plant):
     np.testing.assert_allclose(a * signs, b, atol=1e-6)
 
 
+def test_positive_rudder_yaws_the_nose_to_port_and_the_sideslip_drives_the_body_to_port(bat_plant):
+    """The documented signs (docs/bat_model.md, "The sideslip sign"): a positive
+    rudder moves the fin's trailing edge to port, the tail to starboard and
+    the nose to port (r < 0), which brings the apparent flow in from
+    starboard (beta > 0); the hull's side force then pushes the body to port."""
+    outputs = ["psi", "r", "beta", "y", "Theta"]
+    plant = bat_plant(["rudder"], outputs)
+    y = simulate(plant, {}, 10.0, lambda t: [0.02])
+    early = y[int(0.25 / DT)]
+    assert early[0] < 0 and early[1] < 0 and early[2] > 0
+    assert y[-1, 3] < -0.05 and y[-1, 4] < -0.1 and y[-1, 2] > 0
+
+
 def test_tether_kinematics_follow_eqs_2_to_5_and_the_winch_lag(bat_plant):
     outputs = ["l1", "l2", "l3", "L_t", "theta_p", "phi_p", "speed_center", "speed_stbd", "speed_port"]
     plant = bat_plant(["u_center", "u_stbd", "u_port"], outputs)

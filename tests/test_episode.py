@@ -59,6 +59,21 @@ def test_an_unstable_corner_is_a_reported_failure_not_a_crash_or_nan(tmp_path):
     assert summary["status"] == "failed" and summary["J"] is None
 
 
+def test_a_positive_sideslip_set_point_drives_the_body_along_its_tack():
+    """Eq 91's beta_sp > 0 is the sideslip that keeps the apparent flow on the
+    side the body moves away from (section 2.3.2.1): with the roll command off
+    (k_cw = 0) and steady flow, the rudder alone holds beta = -beta_sp on the
+    first tack (towards +y), and the hull's side force carries the body to +y."""
+    result, _ = episode(SCENARIOS / "crosswind.toml", "k_cw=0", "v_cw_sp=0", "amplitude_scale=0", "Theta_lim=20",
+                        "beta_bar_sp=10", "duration=20", "window_start=10", trace_every=4)
+    assert result.ok
+    late = trace_column(result, "time") >= 10
+    beta, theta, y = (trace_column(result, n)[late] for n in ("beta", "Theta", "y"))
+    assert np.degrees(beta).max() < -0.5                                        # the nose leads the motion
+    assert np.degrees(theta).min() > 5 and y.min() > 0.01                       # carried along the tack
+    assert np.degrees(theta).max() < 20                                         # without reaching the limit
+
+
 def test_mirrored_square_waves_give_mirrored_lateral_motion():
     runs = []
     for sign in (1, -1):

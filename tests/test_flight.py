@@ -69,11 +69,13 @@ def test_crosswind_controller_tacks_at_the_azimuth_limit_and_applies_eq_91():
     assert sideslip_setpoint(p["beta_bar_sp"], p["Theta_lim"]) == pytest.approx(math.radians(4) * (1 - 2.29 * math.radians(10)))
     cw = CrosswindController(p)
     phi_sp, rudder = cw(0.0, 0.0, 0.0)
-    assert phi_sp > 0 and rudder > 0  # heading for +y
+    # heading for +y: roll starboard down, and a negative rudder turns the nose to starboard, into the tack
+    assert phi_sp > 0 and rudder < 0
+    assert cw.sideslip_target() == pytest.approx(-sideslip_setpoint(p["beta_bar_sp"], p["Theta_lim"]))
     cw(math.radians(11), 0.3, 0.0)
-    assert cw.direction == -1
-    phi_sp, _ = cw(math.radians(5), 0.3, 0.0)
-    assert phi_sp == -p["phi_cw_max"]  # saturated towards -y
+    assert cw.direction == -1 and cw.sideslip_target() > 0
+    phi_sp, rudder = cw(math.radians(5), 0.3, 0.0)
+    assert phi_sp == -p["phi_cw_max"] and rudder > 0  # saturated towards -y, nose to port
     cw(math.radians(-11), -0.3, 0.0)
     assert cw.direction == 1
 

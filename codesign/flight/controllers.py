@@ -83,11 +83,20 @@ class CrosswindController:
     """Simulation crosswind controller of Fig 9.
 
     Motion set-point: the tack direction reverses when the azimuth passes
-    +-Theta_lim, and the lateral-velocity target is direction * v_cw_sp.
-    Crosswind controller: roll set-point proportional to the lateral-velocity
-    error, limited to +-phi_cw_max, to the lower-level roll loop.  Rudder:
-    proportional on the error to the sideslip set-point direction * beta_sp,
-    beta_sp from eq 91, limited to +-rudder_max.
+    +-Theta_lim, and the lateral-velocity target is direction * v_cw_sp
+    (direction +1: towards ground +y, starboard).  Crosswind controller: roll
+    set-point proportional to the lateral-velocity error, limited to
+    +-phi_cw_max, to the lower-level roll loop.  Rudder: proportional on the
+    error to the sideslip target -direction * beta_sp, beta_sp from eq 91,
+    limited to +-rudder_max.
+
+    beta is the plant's aerospace sideslip (positive: the apparent flow comes
+    from starboard), and a positive rudder raises it (docs/bat_model.md).  A
+    positive beta_sp turns the nose into the tack by beta_sp from the apparent
+    flow, so the flow meets the hull from the side the body moves away from
+    and the hull's side force points along the motion: the sideslip "that
+    keeps apparent wind on the correct side of the BAT" (section 2.3.2.1),
+    which eq 91's range [0, 5] deg takes as positive.
     """
 
     def __init__(self, params: dict):
@@ -101,6 +110,11 @@ class CrosswindController:
     def reset(self):
         self.direction = 1.0
 
+    def sideslip_target(self) -> float:
+        """The sideslip the rudder holds on the present tack, rad: beta_sp
+        into the direction of motion (see the class docstring)."""
+        return -self.direction * self.beta_sp
+
     def __call__(self, Theta, lateral_velocity, beta):
         """(roll set-point, rudder), rad."""
         if self.direction > 0 and Theta > self.Theta_lim:
@@ -109,7 +123,7 @@ class CrosswindController:
             self.direction = 1.0
         d = self.direction
         phi_sp = _clip(self.k_cw * (d * self.v_cw_sp - lateral_velocity), self.phi_max)
-        rudder = _clip(self.k_beta * (d * self.beta_sp - beta), self.rudder_max)
+        rudder = _clip(self.k_beta * (self.sideslip_target() - beta), self.rudder_max)
         return phi_sp, rudder
 
 

@@ -41,7 +41,9 @@ CONTROLLER_PARAMETERS = {p.name: p for p in [
     _angle("a_sq", 15.0, 0.0, 45.0, "Square-wave roll amplitude (eq 20)"),
     ParameterSpec("T_sq", 7.0, 0.1, 100.0, "s", "Square-wave roll period (eq 20)"),
     _angle("Theta_lim", 15.0, 0.0, 60.0, "Azimuth at which the crosswind controller tacks (Fig 9)"),
-    _angle("beta_bar_sp", 2.0, -10.0, 10.0, "Sideslip design variable; beta_sp = beta_bar_sp (1 - 2.29 Theta_lim) (eq 91)"),
+    _angle("beta_bar_sp", 2.0, -10.0, 10.0,
+           "Sideslip design variable; beta_sp = beta_bar_sp (1 - 2.29 Theta_lim) (eq 91), positive with the nose turned "
+           "into the tack"),
     ParameterSpec("v_cw_sp", 0.5, 0.0, 10.0, "m/s", "Crosswind (lateral) velocity target of the motion set-point (Fig 9)"),
     ParameterSpec("k_cw", 3.0, 0.0, 100.0, "rad/(m/s)", "Crosswind controller: roll set-point per lateral-velocity error"),
     _angle("phi_cw_max", 30.0, 0.0, 60.0, "Crosswind controller: roll set-point limit"),
