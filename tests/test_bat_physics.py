@@ -113,6 +113,32 @@ def test_positive_rudder_yaws_the_nose_to_port_and_the_sideslip_drives_the_body_
     assert y[-1, 3] < -0.05 and y[-1, 4] < -0.1 and y[-1, 2] > 0
 
 
+@pytest.mark.parametrize("x_cm", [0.56, 0.62])
+def test_the_three_tethers_hold_the_pitch_moment_of_buoyancy_and_weight(bat_plant, x_cm):
+    """Still water, body level and at rest in its equilibrium: the pitch moment
+    of buoyancy and weight about the bridle, M = B x_B - W x_C (body x forward
+    from the bridle, nose up positive), leans the tether to sin Phi =
+    M / ((B - W) L_t), the tethers pull (B - W) cos Phi along it, and they hold
+    M as a couple between the centre tether and the aft pair (eqs 2-4):
+    T_c - T_s = 1.5 M dtheta'/dl1 = 1.5 M cos^2(theta') / l_sep_long, T_s = T_p."""
+    plant = bat_plant(outputs=["tension_center", "tension_stbd", "tension_port", "tension_min", "tension", "dPhi"])
+    Lb, a, L = 0.107, 0.06, 0.5
+    B = 1000.0 * 1.7e-4 * 9.81
+    W = B / 1.2
+    M = B * (0.35 - 0.5) * Lb - W * (0.35 - x_cm) * Lb
+    zenith = math.asin(M / ((B - W) * L))
+    params = dict(STILL_WATER, Phi0=zenith, theta_p0=-zenith, phi_p0=0.0, x_cm=x_cm, net_buoyancy=0.2,
+                  body_length=Lb, x_bridle=0.35, x_cb=0.5, l_sep_long=a, L_t0=L, body_volume=1.7e-4)
+    t_c, t_s, t_p, t_min, total, _ = plant.reset(params)
+    assert t_c + t_s + t_p == pytest.approx((B - W) * math.cos(zenith), rel=1e-9)
+    assert total == pytest.approx(t_c + t_s + t_p, rel=1e-12)  # no twist: the bridle's pull is the sum
+    assert t_s == pytest.approx(t_p, abs=1e-12)
+    assert t_c - t_s == pytest.approx(1.5 * M * math.cos(zenith) ** 2 / a, rel=1e-9)
+    assert t_min == min(t_c, t_s, t_p)
+    for _ in range(40):  # it is the equilibrium: the body stays at rest
+        assert abs(plant.step(DT)[5]) < 1e-9
+
+
 def test_tether_kinematics_follow_eqs_2_to_5_and_the_winch_lag(bat_plant):
     outputs = ["l1", "l2", "l3", "L_t", "theta_p", "phi_p", "speed_center", "speed_stbd", "speed_port"]
     plant = bat_plant(["u_center", "u_stbd", "u_port"], outputs)

@@ -23,7 +23,7 @@ __all__ = ["FlightSetup", "BatFlight", "BAT_INPUTS", "TRACE_OUTPUTS", "OBJECTIVE
 
 BAT_INPUTS = ("u_center", "u_stbd", "u_port", "rudder", "v_wind_x", "v_wind_y", "v_wind_z")
 TRACE_OUTPUTS = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "Theta", "Phi", "Psi", "L_t",
-                 "theta_p", "phi_p", "alpha", "beta", "v_app", "power_factor", "tension")
+                 "theta_p", "phi_p", "alpha", "beta", "v_app", "power_factor", "tension", "tension_min")
 OBJECTIVES = ("quality_of_flight", "power_factor")
 START_TRANSIENT = 30.0  # s of the start-up left out of the index when the scenario sets no window
 DEFAULT_OBJECTIVE = {"stationary": "quality_of_flight", "squarewave": "power_factor", "crosswind": "power_factor"}

@@ -343,6 +343,18 @@
     <!-- 99 --><ScalarVariable name="cvode_rhs_evals" valueReference="99" description="Right-hand-side evaluations in the last doStep" causality="output" variability="continuous">
       <Real unit="1"/>
     </ScalarVariable>
+    <!-- 100 --><ScalarVariable name="tension_center" valueReference="100" description="Centre tether's tension (eqs 2-4 split the pull and the tethers' moments)" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 101 --><ScalarVariable name="tension_stbd" valueReference="101" description="Starboard tether's tension" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 102 --><ScalarVariable name="tension_port" valueReference="102" description="Port tether's tension" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 103 --><ScalarVariable name="tension_min" valueReference="103" description="Least of the three tethers' tensions (at or below 0: a line would be slack)" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -382,6 +394,10 @@
       <Unknown index="97"/>
       <Unknown index="98" dependencies=""/>
       <Unknown index="99" dependencies=""/>
+      <Unknown index="100"/>
+      <Unknown index="101"/>
+      <Unknown index="102"/>
+      <Unknown index="103"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="64"/>
@@ -420,6 +436,10 @@
       <Unknown index="97"/>
       <Unknown index="98"/>
       <Unknown index="99"/>
+      <Unknown index="100"/>
+      <Unknown index="101"/>
+      <Unknown index="102"/>
+      <Unknown index="103"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

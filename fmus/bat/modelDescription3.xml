@@ -147,6 +147,10 @@
     <Float64 name="energy" valueReference="97" description="Kinetic (rigid body and added mass) plus potential energy" causality="output" variability="continuous" unit="J"/>
     <Float64 name="cvode_steps" valueReference="98" description="CVODE internal steps in the last doStep" causality="output" variability="continuous" unit="1"/>
     <Float64 name="cvode_rhs_evals" valueReference="99" description="Right-hand-side evaluations in the last doStep" causality="output" variability="continuous" unit="1"/>
+    <Float64 name="tension_center" valueReference="100" description="Centre tether's tension (eqs 2-4 split the pull and the tethers' moments)" causality="output" variability="continuous" unit="N"/>
+    <Float64 name="tension_stbd" valueReference="101" description="Starboard tether's tension" causality="output" variability="continuous" unit="N"/>
+    <Float64 name="tension_port" valueReference="102" description="Port tether's tension" causality="output" variability="continuous" unit="N"/>
+    <Float64 name="tension_min" valueReference="103" description="Least of the three tethers' tensions (at or below 0: a line would be slack)" causality="output" variability="continuous" unit="N"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="64" dependencies=""/>
@@ -185,6 +189,10 @@
     <Output valueReference="97"/>
     <Output valueReference="98" dependencies=""/>
     <Output valueReference="99" dependencies=""/>
+    <Output valueReference="100"/>
+    <Output valueReference="101"/>
+    <Output valueReference="102"/>
+    <Output valueReference="103"/>
     <InitialUnknown valueReference="64"/>
     <InitialUnknown valueReference="65"/>
     <InitialUnknown valueReference="66"/>
@@ -221,5 +229,9 @@
     <InitialUnknown valueReference="97"/>
     <InitialUnknown valueReference="98"/>
     <InitialUnknown valueReference="99"/>
+    <InitialUnknown valueReference="100"/>
+    <InitialUnknown valueReference="101"/>
+    <InitialUnknown valueReference="102"/>
+    <InitialUnknown valueReference="103"/>
   </ModelStructure>
 </fmiModelDescription>

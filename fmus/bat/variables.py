@@ -208,6 +208,10 @@ VARIABLES = [
     O("energy", "J", "Kinetic (rigid body and added mass) plus potential energy"),
     O("cvode_steps", "1", "CVODE internal steps in the last doStep"),
     O("cvode_rhs_evals", "1", "Right-hand-side evaluations in the last doStep"),
+    O("tension_center", "N", "Centre tether's tension (eqs 2-4 split the pull and the tethers' moments)"),
+    O("tension_stbd", "N", "Starboard tether's tension"),
+    O("tension_port", "N", "Port tether's tension"),
+    O("tension_min", "N", "Least of the three tethers' tensions (at or below 0: a line would be slack)"),
 ]
 
 UNITS = {  # name -> SI base exponents (kg, m, s, rad)
@@ -225,7 +229,8 @@ LOG_CATEGORIES = [
 ]
 DISPLAY = {"rad": ("deg", 180 / math.pi), "rad/s": ("deg/s", 180 / math.pi)}
 # outputs with direct feedthrough: the flow and tether-speed commands act on them within the step
-FEEDTHROUGH = {"alpha", "beta", "v_app", "power_factor", "tension", "energy"}
+FEEDTHROUGH = {"alpha", "beta", "v_app", "power_factor", "tension", "energy", "tension_center", "tension_stbd",
+               "tension_port", "tension_min"}
 
 
 def value_references():

@@ -327,7 +327,32 @@ void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
     const double multiplier = Q[3] - (aL[0] * qdd_free[0] + aL[1] * qdd_free[1] + aL[2] * qdd_free[2] + cL[0]);
     const double L_eff = sqrt(q[3] * q[3] - 2.0 * d->inertial.rt2 * (1.0 - cos(q[0] + q[2])));
     ev->tension = multiplier * L_eff / q[3];
+    ev->multiplier_L = multiplier;
+    memcpy(ev->Q, Q, sizeof Q);
     air_relative_velocity(ev, U_body, d->r_turbine, ev->v_app_body);
+}
+
+/* The three tethers' tensions.  The multipliers of theta' and phi' are the
+   pitch and roll moments the tethers hold the body at; with eqs 2-4 the
+   virtual work of the tether pulls T_i over dl_i is lambda_L dL_t +
+   M_theta dtheta' + M_phi dphi', so T_i = lambda_L / 3 + M_theta dtheta'/dl_i
+   + M_phi dphi'/dl_i.  They sum to lambda_L; one of them reaching zero is a
+   slack line, which the lumped tether does not stop at. */
+static void tether_tensions(BatVariables *v, const BatDerived *d, const BatEval *ev, const double U[3])
+{
+    double aM[6], cM[2];
+    bat_tether_moments(ev->q, ev->qd, ev->qdd, U, &d->inertial, aM, cM);
+    const double *a = ev->qdd;
+    const double M_theta = ev->Q[4] - (aM[0] * a[0] + aM[1] * a[1] + aM[2] * a[2] + cM[0]);
+    const double M_phi = ev->Q[5] - (aM[3] * a[0] + aM[4] * a[1] + aM[5] * a[2] + cM[1]);
+    const double dl_theta = v->l1 - 0.5 * (v->l2 + v->l3), dl_phi = v->l3 - v->l2;
+    const double g_theta = v->l_sep_long / (sq(v->l_sep_long) + sq(dl_theta));  /* dtheta'/dl1 (eq 3) */
+    const double g_phi = v->l_sep_lat / (sq(v->l_sep_lat) + sq(dl_phi));        /* dphi'/dl3 (eq 2) */
+    const double share = ev->multiplier_L / 3.0;                                  /* dL_t/dl_i (eq 4) */
+    v->tension_center = share + M_theta * g_theta;
+    v->tension_stbd = share - 0.5 * M_theta * g_theta - M_phi * g_phi;
+    v->tension_port = share - 0.5 * M_theta * g_theta + M_phi * g_phi;
+    v->tension_min = fmin(v->tension_center, fmin(v->tension_stbd, v->tension_port));
 }
 
 void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX])
@@ -372,4 +397,5 @@ void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX])
     v->power_factor = Uabs > 0.0 ? pow(V / Uabs, 3.0) : 0.0; /* eq 23 */
     v->tension = ev.tension;
     v->energy = bat_energy(ev.q, ev.qd, U, &d->inertial);
+    tether_tensions(v, d, &ev, U);
 }

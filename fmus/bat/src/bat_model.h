@@ -21,6 +21,8 @@ typedef struct {
     double q[6], qd[6], qdd[6];
     double R[9], pB[3], JB[18], W[18];
     double tension;
+    double multiplier_L;  /* Lagrange multiplier of L_t: the tethers' total pull, N */
+    double Q[6];          /* generalized forces of the flow and the twist damping */
     double v_app_body[3]; /* apparent flow at the turbine, body frame */
 } BatEval;
 

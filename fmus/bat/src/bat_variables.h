@@ -5,7 +5,7 @@
 #include <math.h> /* HUGE_VAL */
 
 #define BAT_GUID "{5b1f0c2e-8a7d-4c1e-9f3b-b4a7c0de51a1}"
-#define BAT_N_VARIABLES 99
+#define BAT_N_VARIABLES 103
 
 enum BatCausality { BAT_PARAMETER, BAT_INPUT, BAT_OUTPUT };
 
@@ -110,6 +110,10 @@ typedef struct {
     double energy; /* [J] Kinetic (rigid body and added mass) plus potential energy */
     double cvode_steps; /* [1] CVODE internal steps in the last doStep */
     double cvode_rhs_evals; /* [1] Right-hand-side evaluations in the last doStep */
+    double tension_center; /* [N] Centre tether's tension (eqs 2-4 split the pull and the tethers' moments) */
+    double tension_stbd; /* [N] Starboard tether's tension */
+    double tension_port; /* [N] Port tether's tension */
+    double tension_min; /* [N] Least of the three tethers' tensions (at or below 0: a line would be slack) */
 } BatVariables;
 
 typedef struct { const char *name; unsigned vr; int causality; double start, min, max; } BatVariableInfo;
@@ -214,6 +218,10 @@ static const BatVariableInfo BAT_VARIABLE_INFO[BAT_N_VARIABLES] = {
     {"energy", 97u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
     {"cvode_steps", 98u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
     {"cvode_rhs_evals", 99u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
+    {"tension_center", 100u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
+    {"tension_stbd", 101u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
+    {"tension_port", 102u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
+    {"tension_min", 103u, BAT_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL},
 };
 
 #endif
