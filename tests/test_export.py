@@ -56,13 +56,13 @@ def test_inspect_bat_fmi2_text_and_json():
     assert "generation tool" in text and "codesign fmus/bat/variables.py" in text
     assert re.search(r"\| x_cm \| Real \| 0\.48 \| 0\.01 \| 0\.99 \| 1 \| fixed \| parameter", text)
     assert re.search(r"Inputs \(7\)", text) and "| v_wind_x |" in text
-    assert re.search(r"Outputs \(36\)", text) and "| theta | Real | rad |" in text
+    assert re.search(r"Outputs \(40\)", text) and "| theta | Real | rad |" in text
 
     info = json.loads(run_cli("inspect", fmu, "--json").stdout)
     assert info["fmi_version"] == "2.0" and info["model_name"] == "BAT" and info["runs_here"]
     caps = info["kinds"]["co-simulation"]["capabilities"]
     assert caps["canGetAndSetFMUstate"] and caps["canSerializeFMUstate"] and not caps["needsExecutionTool"]
-    assert info["counts"] == {"variables": 99, "parameters": 56, "inputs": 7, "outputs": 36}
+    assert info["counts"] == {"variables": 103, "parameters": 56, "inputs": 7, "outputs": 40}
     x_cm = next(v for v in info["parameters"] if v["name"] == "x_cm")
     assert (x_cm["start"], x_cm["min"], x_cm["max"], x_cm["variability"], x_cm["causality"]) == \
         (0.48, 0.01, 0.99, "fixed", "parameter")

@@ -230,7 +230,9 @@ def test_expressions_read_dotted_fmu_names_and_array_elements():
 def test_the_bat_under_a_name_map_and_its_fmi3_build_fly_the_same_episode(bat_fmu, bat3_fmu, tmp_path):
     from codesign.episode import run_episode_on
 
-    base = "[flight]\nmode = 'stationary'\n[episode]\nduration = 6.0\n[objective]\nwindow_start = 2.0\n"
+    # a steady flow: FMI 3.0 has no input derivatives, so only the FMI 2.0 build interpolates eqs 26-28
+    base = ("[flight]\nmode = 'stationary'\n[episode]\nduration = 6.0\n[objective]\nwindow_start = 2.0\n"
+            "[perturbation]\namplitude_scale = 0.0\n")
     plain = load_scenario(write(tmp_path, base + "[plant.parameters]\nx_cm = 0.46\n", "plain.toml"))
     mapped = f"""
 [plant]
