@@ -177,6 +177,9 @@ class ParameterSpace:
             raise ValueError(f"log_scale: {bad[0]} needs a positive lower bound for a logarithmic scale")
         self._origin = np.where(self.log, np.log(np.where(self.log, lo, 1.0)), lo)
         self._span = np.where(self.log, np.log(np.where(self.log, hi, 1.0)) - self._origin, self.range)
+        # the same constants as Python floats, per axis, for one point at a time (the adapters' per-step path)
+        self._axes = tuple(zip(self.log.tolist(), lo.tolist(), hi.tolist(), self._origin.tolist(),
+                               self._span.tolist()))
 
     @property
     def d(self) -> int:
@@ -193,6 +196,20 @@ class ParameterSpace:
         """Scaled -> SI."""
         v = self._origin + np.asarray(u, dtype=float) * self._span
         return np.where(self.log, np.exp(v), v) if self.log.any() else v
+
+    # One point as floats, for every step of an adapter: the same values as to_unit and from_unit give
+    # (numpy's exp and log, not math's: they round differently), without the arrays those cost.
+    def point_from_unit(self, u) -> list:
+        """from_unit of one point given as d floats, as a list of floats."""
+        return [float(np.exp(origin + x * span)) if on_log else origin + x * span
+                for (on_log, _, _, origin, span), x in zip(self._axes, u)]
+
+    def point_to_unit(self, p) -> tuple:
+        """to_unit of one point of d finite floats clipped onto the bounds, as a
+        tuple of floats: to_unit(check_point(p, clip=True)) without the checks,
+        for values known to be valid (those an adapter commanded itself)."""
+        return tuple(((float(np.log(min(max(x, lo), hi))) if on_log else min(max(x, lo), hi)) - origin) / span
+                     for (on_log, lo, hi, origin, span), x in zip(self._axes, p))
 
     def check_point(self, p, label: str = "p0", clip: bool = False) -> np.ndarray:
         """A copy of p as a finite float array of shape (d,) inside the bounds,
@@ -267,14 +284,37 @@ class GridAdapter(AdapterBase):
         self.memory_limit = check_positive("memory_limit", memory_limit)
         self.points_per_dim = check_points_per_dim(points_per_dim, d, self.memory_limit)
         self.X = regular_grid(self.points_per_dim, d)
+        self._grid_points = [tuple(row) for row in self.X.tolist()]  # X as floats, for the per-step moves
         self.mask = None  # made by reset()
         self.converged = False
         return d
+
+    # The commanded point is kept as floats (_u scaled, _p in SI): each step moves it by a few
+    # float operations, where small numpy arrays cost a microsecond or more per operation.
+    @property
+    def u_c(self) -> np.ndarray:
+        """The commanded parameters, scaled, shape (d,) (a new array)."""
+        return np.array(self._u)
+
+    @u_c.setter
+    def u_c(self, value) -> None:
+        self._u = tuple(np.asarray(value, dtype=float).tolist())
+
+    @property
+    def p_c(self) -> np.ndarray:
+        """The commanded parameters, SI, shape (d,) (a new array)."""
+        return np.array(self._p)
+
+    @p_c.setter
+    def p_c(self, value) -> None:
+        self._p = np.asarray(value, dtype=float).tolist()
+        self._p_from = None  # not mapped from _u
 
     def _reset_grid(self, p0) -> None:
         """Command p0 (SI) over the full grid; clear the clock, convergence and guard."""
         self.p_c = self.space.check_point(p0)
         self.u_c = self.space.to_unit(self.p_c)
+        self._observed_point = None  # (p, scaled p) of the last observation at a point this adapter commanded
         self.mask = np.ones(self.s, dtype=bool)
         self.converged = False
         self.t_converged = None
@@ -319,14 +359,35 @@ class GridAdapter(AdapterBase):
         self.t_converged = t
 
     def _accept(self, t, p_c, J_inst):
-        """(t, J, u, h) of an observation: u the scaled p_c, h the time since
-        the previous one; None once converged (the model is frozen)."""
+        """(t, J, u, h) of an observation: u the scaled p_c (a tuple of
+        floats), h the time since the previous one; None once converged (the
+        model is frozen)."""
         self._require_reset()
         t, J = check_observation(t, J_inst, self.t_last)
         if self.converged:
             return None
-        u = self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True))
-        return t, J, u, self._clock(t)
+        return t, J, self._observed_unit(p_c), self._clock(t)
+
+    def _observed_unit(self, p_c) -> tuple:
+        """p_c (SI) of an observation, clipped onto the bounds and scaled.  A
+        p_c equal to the point this adapter commanded (what an episode hands
+        back) needs no checks again; any other is checked as it comes."""
+        p = self._p
+        if type(p_c) is list and p_c == p:
+            if self._observed_point is None or self._observed_point[0] is not p:
+                self._observed_point = (p, self.space.point_to_unit(p))
+            return self._observed_point[1]
+        return tuple(self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True)).tolist())
+
+    @staticmethod
+    def _length(delta) -> float:
+        """Euclidean length of d floats, bit for bit as np.linalg.norm gives it:
+        the square root of numpy's dot (BLAS, which may fuse the multiply-adds
+        that a sum of Python products rounds one by one)."""
+        if len(delta) == 1:
+            return math.sqrt(delta[0] * delta[0])
+        v = np.array(delta)
+        return math.sqrt(v.dot(v))
 
     def propose(self, t: float) -> np.ndarray:
         """The commanded parameters moved on by the law; best() once converged."""
@@ -335,18 +396,20 @@ class GridAdapter(AdapterBase):
         if self.converged:
             self.p_c = self.best()
             self.u_c = self.space.to_unit(self.p_c)
-            return self.p_c.copy()
+            return self.p_c
         elapsed = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
         self._move(t, elapsed)
-        self.p_c = self.space.from_unit(self.u_c)
-        return self.p_c.copy()
+        if self._p_from != self._u:  # p_c follows u_c, mapped again only when u_c moved
+            self._p = self.space.point_from_unit(self._u)
+            self._p_from = self._u
+        return np.array(self._p)
 
     def best(self) -> np.ndarray:
         """Grid point of the best estimate over the reduced space, SI (p0 before any observation)."""
         self._require_reset()
         if not self._has_estimate():
-            return self.p_c.copy()
+            return self.p_c
         return self.space.from_unit(self.X[self._best_index()])
 
     def flatness(self) -> float:

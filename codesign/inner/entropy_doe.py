@@ -234,6 +234,7 @@ class EntropyDoE(GridAdapter):
         if accepted is None:
             return
         t, J, u, h = accepted
+        u = np.array(u)
         # eq 55, forward Euler over h: H <- H + h K H (exp(-K_ent / (d + eps)) - 1)
         d = np.sqrt(((self.X - u) ** 2).sum(axis=1))
         step = min(self.K * h, 1.0)

@@ -415,16 +415,22 @@ class RGPAdapter(GridAdapter):
     # -- adapter interface ------------------------------------------------
     def _move(self, t, elapsed) -> None:
         """Move the commanded parameters toward the eq-80 target at most
-        max_rate x elapsed time."""
+        max_rate x elapsed time (in floats: this runs every step)."""
+        u = self._u
         if not self.retreating(t) and (self.target is None or t - self.t_select >= self.select_every - 1e-12
                                        or not self.mask[self.target]
-                                       or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
+                                       or max(abs(a - b) for a, b in zip(u, self._grid_points[self.target]))
+                                       <= 1e-12):
             self._select(t)
-        delta = self.X[self.target] - self.u_c
-        dist = float(np.linalg.norm(delta))
+        target = self._grid_points[self.target]
+        delta = [a - b for a, b in zip(target, u)]
+        dist = self._length(delta)
         step = self.max_rate * elapsed
-        self.u_c = self.X[self.target].copy() if dist <= step else self.u_c + delta * (step / dist)
-        self.u_c = np.clip(self.u_c, 0.0, 1.0)
+        if dist <= step:
+            self._u = target
+        else:
+            f = step / dist
+            self._u = tuple(min(max(a + b * f, 0.0), 1.0) for a, b in zip(u, delta))
 
     def _target_point(self):
         return None if self.target is None else self.X[self.target]
@@ -467,16 +473,16 @@ class RGPAdapter(GridAdapter):
         every dt hold average_window / dt samples each."""
         if self._block is None:
             start = self.t_first - self.dt if self._t_block_end is None else self._t_block_end
-            self._block = [start, 0, np.zeros_like(u), 0.0]
+            self._block = [start, 0, (0.0,) * len(u), 0.0]
         blk = self._block
         blk[1] += 1
-        blk[2] += u
+        blk[2] = tuple(a + b for a, b in zip(blk[2], u))
         blk[3] += J
         if t - blk[0] < self.average_window - 1e-9 * max(1.0, abs(t)):
             return None, None
         self._block = None
         self._t_block_end = t
-        return blk[2] / blk[1], blk[3] / blk[1]
+        return np.array(blk[2]) / blk[1], blk[3] / blk[1]
 
     def _fit_hyperparameters(self):
         ts = np.array([w[0] for w in self._window])
