@@ -600,6 +600,49 @@ def test_p0_outside_bounds_and_time_going_backwards_are_refused():
         ad.observe(2.0, [0.5], float("nan"))
 
 
+def test_a_p_c_other_than_the_proposed_point_is_still_checked():
+    ad = RGPAdapter(["a", "T"], [0.0, 3.0], [1.0, 15.0], "max", 0.1, points_per_dim=5, log_scale=["T"])
+    ad.reset([0.5, 5.0])
+    p = ad.propose(0.0).tolist()
+    with pytest.raises(ValueError, match="p_c: values must be finite"):
+        ad.observe(0.1, [float("nan"), p[1]], 1.0)
+    with pytest.raises(ValueError, match=r"p_c: expected 2 values \(a, T\), got shape \(1,\)"):
+        ad.observe(0.1, p[:1], 1.0)
+    ad.observe(0.1, p, 1.0)  # the point it proposed, and the clock did not move on for the refused ones
+    assert ad.t_last == 0.1
+
+
+def test_the_per_step_floats_give_the_array_methods_values_bit_for_bit():
+    space = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.1, log_scale=["T"]).space
+    rng = np.random.default_rng(3)
+    U = rng.random((20000, 2))  # numpy's exp and log round otherwise than math's in about 5 % and 0.03 % of these
+    assert [space.point_from_unit(u) for u in U.tolist()] == space.from_unit(U).tolist()
+    P = rng.uniform([4.0, 2.5], [26.0, 16.0], (20000, 2))  # some outside the bounds: clipped
+    assert [list(space.point_to_unit(p)) for p in P.tolist()] == space.to_unit(
+        np.clip(P, space.lower, space.upper)).tolist()
+    assert list(space.point_to_unit(P[0].tolist())) == space.to_unit(space.check_point(P[0], clip=True)).tolist()
+
+    def run(hand_back_array):
+        ad = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.025, points_per_dim=9, log_scale=["T"],
+                        length_scale=0.3, signal_var=0.02, noise_var=1e-3, average_window=0.5, max_rate=0.1,
+                        select_every=0.4, eps_R=1e-6)
+        ad.reset([10.0, 10.0])
+        noise = np.random.default_rng(0).normal(0.0, 0.02, 2000)
+        proposed = []
+        for k in range(2000):
+            p = ad.propose(k * 0.025).tolist()
+            proposed.append(p)
+            u = ad.space.to_unit(p)
+            J = 1.0 - (u[0] - 0.8) ** 2 - (u[1] - 0.3) ** 2 + noise[k]
+            ad.observe((k + 1) * 0.025, np.array(p) if hand_back_array else p, J)
+        return proposed, ad.mean
+
+    proposed, mean = run(False)
+    checked, checked_mean = run(True)
+    assert len({tuple(p) for p in proposed}) > 100  # it moved
+    assert proposed == checked and np.array_equal(mean, checked_mean)
+
+
 # -- log scale and guard (extensions for sharp or unsafe regions) --------------
 
 def test_log_scale_maps_a_geometric_grid_onto_the_unit_interval():

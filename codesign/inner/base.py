@@ -316,6 +316,7 @@ class GridAdapter(AdapterBase):
         self.u_c = self.space.to_unit(self.p_c)
         self._observed_point = None  # (p, scaled p) of the last observation at a point this adapter commanded
         self.mask = np.ones(self.s, dtype=bool)
+        self.mask_changes = 0  # counts the changes of mask (it only shrinks) since reset
         self.converged = False
         self.t_converged = None
         self.t_first = None
@@ -353,6 +354,7 @@ class GridAdapter(AdapterBase):
         """The rejected grid points leave the reduced space; never the perceived optimum (index best)."""
         reject[best] = False
         self.mask &= ~reject
+        self.mask_changes += 1
 
     def _converge(self, t: float) -> None:
         self.converged = True
@@ -436,6 +438,7 @@ class GridAdapter(AdapterBase):
             nearest = int(np.argmin(((self.X - u) ** 2).sum(axis=1)))
             if self.mask[nearest] and self.mask.sum() > 1:
                 self.mask[nearest] = False
+                self.mask_changes += 1
                 left_out.append(nearest)
         self.guard_events += 1
         self.t_avoid = t

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 
 import numpy as np
 import scipy.linalg
@@ -384,6 +385,7 @@ class RGPAdapter(GridAdapter):
         self.filter.reset()
         self.target = None
         self.t_select = None
+        self._selected_for = None  # (u_c, filter updates, mask changes) the target was selected for
         self.hyper = None  # fitted hyperparameters, if hyper_window
         self._window = [] if self.hyper_window is not None else None
         self._t_block_end = None
@@ -404,12 +406,18 @@ class RGPAdapter(GridAdapter):
 
     def _select(self, t) -> None:
         """Eq 80 over the reduced space: argmax sigma^2(p) exp(-K_sel d(p, p_c)^2),
-        with p_c the present commanded point."""
-        idx = np.flatnonzero(self.mask)
-        var = np.diag(self.filter.kf.P)[idx]
-        d2 = ((self.X[idx] - self.u_c) ** 2).sum(axis=1)
-        score = var * np.exp(-self.K_sel * d2)
-        self.target = int(idx[np.argmax(score)])
+        with p_c the present commanded point.  The target depends on p_c, the
+        reduced space and the posterior variance only: while none of them has
+        changed since the last selection (at a reached target, between
+        observations) the same target stands."""
+        inputs = (self._u, self.filter.n_updates, self.mask_changes)
+        if inputs != self._selected_for:
+            idx = np.flatnonzero(self.mask)
+            var = np.diag(self.filter.kf.P)[idx]
+            d2 = ((self.X[idx] - self.u_c) ** 2).sum(axis=1)
+            score = var * np.exp(-self.K_sel * d2)
+            self.target = int(idx[np.argmax(score)])
+            self._selected_for = inputs
         self.t_select = t
 
     # -- adapter interface ------------------------------------------------
@@ -417,17 +425,15 @@ class RGPAdapter(GridAdapter):
         """Move the commanded parameters toward the eq-80 target at most
         max_rate x elapsed time (in floats: this runs every step)."""
         u = self._u
-        if not self.retreating(t) and (self.target is None or t - self.t_select >= self.select_every - 1e-12
-                                       or not self.mask[self.target]
-                                       or max(abs(a - b) for a, b in zip(u, self._grid_points[self.target]))
-                                       <= 1e-12):
+        delta = None if self.target is None else [a - b for a, b in zip(self._grid_points[self.target], u)]
+        if not self.retreating(t) and (delta is None or t - self.t_select >= self.select_every - 1e-12
+                                       or not self.mask[self.target] or max(map(abs, delta)) <= 1e-12):
             self._select(t)
-        target = self._grid_points[self.target]
-        delta = [a - b for a, b in zip(target, u)]
+            delta = [a - b for a, b in zip(self._grid_points[self.target], u)]
         dist = self._length(delta)
         step = self.max_rate * elapsed
         if dist <= step:
-            self._u = target
+            self._u = self._grid_points[self.target]
         else:
             f = step / dist
             self._u = tuple(min(max(a + b * f, 0.0), 1.0) for a, b in zip(u, delta))
@@ -476,7 +482,7 @@ class RGPAdapter(GridAdapter):
             self._block = [start, 0, (0.0,) * len(u), 0.0]
         blk = self._block
         blk[1] += 1
-        blk[2] = tuple(a + b for a, b in zip(blk[2], u))
+        blk[2] = tuple(map(operator.add, blk[2], u))
         blk[3] += J
         if t - blk[0] < self.average_window - 1e-9 * max(1.0, abs(t)):
             return None, None
@@ -497,6 +503,7 @@ class RGPAdapter(GridAdapter):
         prior = fit["mean"] if self.prior_mean is None else self.prior_mean
         self.filter = self._make_filter(prior, fit["length_scale"], fit["signal_var"], fit["noise_var"])
         self.filter.reset()
+        self._selected_for = None  # a new posterior
         for t, u, J in self._window:
             self.filter.update(u, J, t)
         self._window = None
