@@ -612,7 +612,7 @@ def test_a_p_c_other_than_the_proposed_point_is_still_checked():
     assert ad.t_last == 0.1
 
 
-def test_the_per_step_floats_give_the_array_methods_values_bit_for_bit():
+def test_the_per_step_floats_and_the_remembered_target_give_the_array_methods_values_bit_for_bit():
     space = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.1, log_scale=["T"]).space
     rng = np.random.default_rng(3)
     U = rng.random((20000, 2))  # numpy's exp and log round otherwise than math's in about 5 % and 0.03 % of these
@@ -622,10 +622,15 @@ def test_the_per_step_floats_give_the_array_methods_values_bit_for_bit():
         np.clip(P, space.lower, space.upper)).tolist()
     assert list(space.point_to_unit(P[0].tolist())) == space.to_unit(space.check_point(P[0], clip=True)).tolist()
 
-    def run(hand_back_array):
-        ad = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.025, points_per_dim=9, log_scale=["T"],
-                        length_scale=0.3, signal_var=0.02, noise_var=1e-3, average_window=0.5, max_rate=0.1,
-                        select_every=0.4, eps_R=1e-6)
+    class SelectingAlways(RGPAdapter):  # eq 80 computed every time it is due, as if nothing were remembered
+        def _select(self, t):
+            self._selected_for = None
+            super()._select(t)
+
+    def run(hand_back_array, cls=RGPAdapter):
+        ad = cls(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.025, points_per_dim=9, log_scale=["T"],
+                 length_scale=0.3, signal_var=0.02, noise_var=1e-3, average_window=0.5, max_rate=0.1,
+                 select_every=0.4, eps_R=1e-6, guard_hold=0.3)
         ad.reset([10.0, 10.0])
         noise = np.random.default_rng(0).normal(0.0, 0.02, 2000)
         proposed = []
@@ -633,14 +638,18 @@ def test_the_per_step_floats_give_the_array_methods_values_bit_for_bit():
             p = ad.propose(k * 0.025).tolist()
             proposed.append(p)
             u = ad.space.to_unit(p)
+            if k % 150 == 149:  # a guard now and then: retreats, and grid points left out
+                ad.avoid((k + 1) * 0.025)
             J = 1.0 - (u[0] - 0.8) ** 2 - (u[1] - 0.3) ** 2 + noise[k]
             ad.observe((k + 1) * 0.025, np.array(p) if hand_back_array else p, J)
-        return proposed, ad.mean
+        return proposed, ad.mean, ad.guard_events
 
-    proposed, mean = run(False)
-    checked, checked_mean = run(True)
-    assert len({tuple(p) for p in proposed}) > 100  # it moved
-    assert proposed == checked and np.array_equal(mean, checked_mean)
+    proposed, mean, guards = run(False)
+    checked, checked_mean, _ = run(True)
+    always, always_mean, _ = run(False, SelectingAlways)
+    assert len({tuple(p) for p in proposed}) > 100 and guards > 5  # it moved, and retreated
+    assert proposed == checked == always
+    assert np.array_equal(mean, checked_mean) and np.array_equal(mean, always_mean)
 
 
 # -- log scale and guard (extensions for sharp or unsafe regions) --------------

@@ -444,6 +444,7 @@ class RGPAdapter(GridAdapter):
     def _retreat(self, t) -> None:
         self._moments = None
         self.target = self._best_index()
+        self._selected_for = None  # the target is not eq 80's: the next selection computes it again
         self.t_select = t
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
