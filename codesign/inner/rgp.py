@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 
 import numpy as np
 import scipy.linalg
@@ -384,6 +385,7 @@ class RGPAdapter(GridAdapter):
         self.filter.reset()
         self.target = None
         self.t_select = None
+        self._selected_for = None  # (u_c, filter updates, mask changes) the target was selected for
         self.hyper = None  # fitted hyperparameters, if hyper_window
         self._window = [] if self.hyper_window is not None else None
         self._t_block_end = None
@@ -404,27 +406,37 @@ class RGPAdapter(GridAdapter):
 
     def _select(self, t) -> None:
         """Eq 80 over the reduced space: argmax sigma^2(p) exp(-K_sel d(p, p_c)^2),
-        with p_c the present commanded point."""
-        idx = np.flatnonzero(self.mask)
-        var = np.diag(self.filter.kf.P)[idx]
-        d2 = ((self.X[idx] - self.u_c) ** 2).sum(axis=1)
-        score = var * np.exp(-self.K_sel * d2)
-        self.target = int(idx[np.argmax(score)])
+        with p_c the present commanded point.  The target depends on p_c, the
+        reduced space and the posterior variance only: while none of them has
+        changed since the last selection (at a reached target, between
+        observations) the same target stands."""
+        inputs = (self._u, self.filter.n_updates, self.mask_changes)
+        if inputs != self._selected_for:
+            idx = np.flatnonzero(self.mask)
+            var = np.diag(self.filter.kf.P)[idx]
+            d2 = ((self.X[idx] - self.u_c) ** 2).sum(axis=1)
+            score = var * np.exp(-self.K_sel * d2)
+            self.target = int(idx[np.argmax(score)])
+            self._selected_for = inputs
         self.t_select = t
 
     # -- adapter interface ------------------------------------------------
     def _move(self, t, elapsed) -> None:
         """Move the commanded parameters toward the eq-80 target at most
-        max_rate x elapsed time."""
-        if not self.retreating(t) and (self.target is None or t - self.t_select >= self.select_every - 1e-12
-                                       or not self.mask[self.target]
-                                       or float(np.abs(self.u_c - self.X[self.target]).max()) <= 1e-12):
+        max_rate x elapsed time (in floats: this runs every step)."""
+        u = self._u
+        delta = None if self.target is None else [a - b for a, b in zip(self._grid_points[self.target], u)]
+        if not self.retreating(t) and (delta is None or t - self.t_select >= self.select_every - 1e-12
+                                       or not self.mask[self.target] or max(map(abs, delta)) <= 1e-12):
             self._select(t)
-        delta = self.X[self.target] - self.u_c
-        dist = float(np.linalg.norm(delta))
+            delta = [a - b for a, b in zip(self._grid_points[self.target], u)]
+        dist = self._length(delta)
         step = self.max_rate * elapsed
-        self.u_c = self.X[self.target].copy() if dist <= step else self.u_c + delta * (step / dist)
-        self.u_c = np.clip(self.u_c, 0.0, 1.0)
+        if dist <= step:
+            self._u = self._grid_points[self.target]
+        else:
+            f = step / dist
+            self._u = tuple(min(max(a + b * f, 0.0), 1.0) for a, b in zip(u, delta))
 
     def _target_point(self):
         return None if self.target is None else self.X[self.target]
@@ -432,6 +444,7 @@ class RGPAdapter(GridAdapter):
     def _retreat(self, t) -> None:
         self._moments = None
         self.target = self._best_index()
+        self._selected_for = None  # the target is not eq 80's: the next selection computes it again
         self.t_select = t
 
     def observe(self, t: float, p_c, J_inst: float) -> None:
@@ -467,16 +480,16 @@ class RGPAdapter(GridAdapter):
         every dt hold average_window / dt samples each."""
         if self._block is None:
             start = self.t_first - self.dt if self._t_block_end is None else self._t_block_end
-            self._block = [start, 0, np.zeros_like(u), 0.0]
+            self._block = [start, 0, (0.0,) * len(u), 0.0]
         blk = self._block
         blk[1] += 1
-        blk[2] += u
+        blk[2] = tuple(map(operator.add, blk[2], u))
         blk[3] += J
         if t - blk[0] < self.average_window - 1e-9 * max(1.0, abs(t)):
             return None, None
         self._block = None
         self._t_block_end = t
-        return blk[2] / blk[1], blk[3] / blk[1]
+        return np.array(blk[2]) / blk[1], blk[3] / blk[1]
 
     def _fit_hyperparameters(self):
         ts = np.array([w[0] for w in self._window])
@@ -491,6 +504,7 @@ class RGPAdapter(GridAdapter):
         prior = fit["mean"] if self.prior_mean is None else self.prior_mean
         self.filter = self._make_filter(prior, fit["length_scale"], fit["signal_var"], fit["noise_var"])
         self.filter.reset()
+        self._selected_for = None  # a new posterior
         for t, u, J in self._window:
             self.filter.update(u, J, t)
         self._window = None
