@@ -124,13 +124,19 @@ static void update_interpolating(BatSnapshot *s)
 
 /* Tether tension, altitude of the centre of mass, zenith and twist margins:
    the model is valid while all four are positive. */
+static void margins(double tension, double altitude, const double x[BAT_NX], double g[N_ROOTS])
+{
+    g[0] = tension;
+    g[1] = altitude;
+    g[2] = x[1] - MIN_ZENITH;
+    g[3] = MAX_TWIST - fabs(x[0] + x[2]);
+}
+
+/* The margins from one right-hand side's intermediate quantities. */
 static void failure_margins(const BatSolver *b, const double x[BAT_NX], const BatEval *ev, double g[N_ROOTS])
 {
     const double *r = b->d.r_cm;
-    g[0] = ev->tension;
-    g[1] = ev->pB[2] + ev->R[6] * r[0] + ev->R[7] * r[1] + ev->R[8] * r[2];
-    g[2] = x[1] - MIN_ZENITH;
-    g[3] = MAX_TWIST - fabs(x[0] + x[2]);
+    margins(ev->tension, ev->pB[2] + ev->R[6] * r[0] + ev->R[7] * r[1] + ev->R[8] * r[2], x, g);
 }
 
 static int any_crossed(const double g[N_ROOTS])
@@ -661,7 +667,9 @@ static int attempt(BatSolver *b, double t, double h, int with_roots, long *steps
             return ATTEMPT_AGAIN_WITH_ROOTS;
         BatVariables out;
         outputs_at(b, t_end, x, &out);
-        if (!(out.tension > 0.0 && out.z > 0.0 && out.Phi > MIN_ZENITH && fabs(out.twist) < MAX_TWIST))
+        double g[N_ROOTS];
+        margins(out.tension, out.z, x, g);  /* the outputs hold the end state's tension and altitude */
+        if (any_crossed(g))
             return ATTEMPT_AGAIN_WITH_ROOTS;
         memcpy(b->s.x, x, sizeof b->s.x);
         b->s.time = t_end;
