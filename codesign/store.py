@@ -58,6 +58,9 @@ CREATE TABLE IF NOT EXISTS iterations (
     iteration INTEGER PRIMARY KEY,
     summary TEXT NOT NULL,           -- JSON row of the per-iteration table
     finished_at REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS fits (
+    key TEXT PRIMARY KEY,            -- codesign.outer.fitmemo.fit_key of the fit's inputs
+    value TEXT NOT NULL);            -- JSON list of the optimiser's result
 """
 
 
@@ -270,6 +273,23 @@ class Store:
     def iterations(self) -> list[dict]:
         return [json.loads(s) for (s,) in self._db.execute("SELECT summary FROM iterations ORDER BY iteration")]
 
+    # -- fits ----------------------------------------------------------
+    def fit(self, key):
+        """The optimiser's result stored under ``key``, or None."""
+        row = self._db.execute("SELECT value FROM fits WHERE key = ?", (key,)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def save_fit(self, key, value):
+        self.check_same()
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO fits VALUES (?, ?)", (key, json.dumps(list(value))))
+
+    def fit_memo(self, keep=True) -> "FitMemo":
+        """The outer strategy's memo of hyperparameter fits (codesign.outer.fitmemo), kept here: a
+        replay of the study (ask, tell, resume, the report's figures) recalls them instead of fitting
+        again.  ``keep=False`` for a reader beside the study's writer: it recalls, and keeps nothing."""
+        return FitMemo(self, keep)
+
     def totals(self) -> dict:
         """Episode counts and simulated/wall seconds over the whole store."""
         rows = self._db.execute("SELECT status, COUNT(*), SUM(simulated_seconds), SUM(wall_seconds) "
@@ -279,6 +299,22 @@ class Store:
                 "error": counts.get("error", 0), "crashed": counts.get("crashed", 0),
                 "simulated_seconds": float(sum(s or 0.0 for _, _, s, _ in rows)),
                 "episode_wall_seconds": float(sum(w or 0.0 for _, _, _, w in rows))}
+
+
+class FitMemo:
+    """The mapping codesign.outer.fitmemo reads and writes, over the store's fits table."""
+
+    def __init__(self, store: Store, keep=True):
+        self.store = store
+        self.keep = keep
+
+    def get(self, key, default=None):
+        value = self.store.fit(key)
+        return default if value is None else value
+
+    def __setitem__(self, key, value):
+        if self.keep:
+            self.store.save_fit(key, value)
 
 
 def _identity(path):

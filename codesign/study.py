@@ -244,6 +244,7 @@ class Study:
         scenario, store = self.scenario, self.store
         outer = scenario.outer
         strategy = outer_strategy(scenario)
+        strategy.fit_memo = store.fit_memo()
         rows, status, reason = self.rows, "done", ""
         summary = None
         for iteration in range(outer.iterations):

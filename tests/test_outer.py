@@ -8,7 +8,8 @@ import pytest
 from scipy.special import erfc
 
 from codesign.outer import (
-    CandidateSet, DistanceWeightedRegression, GaussianProcess, GOptimalDoE, GPBatchBO, IterationSummary,
+    CandidateSet, DistanceWeightedRegression, FeasibilityClassifier, GaussianProcess, GOptimalDoE, GPBatchBO,
+    IterationSummary,
     STRATEGIES, acquisition_log_values, confidence_mask, flatness_percent, g_efficiency, g_optimal_batch,
     lipschitz_constant, local_penalisation_batch, make_strategy, maximin_batch, negative_log_marginal_likelihood,
     penaliser, perceived_optimum,
@@ -642,3 +643,53 @@ def test_gp_batches_leave_out_designs_already_run_unless_repeats_are_asked_for(r
         strategy.update(np.random.default_rng([0, iteration, 1]))
     if repeat:
         assert repeats > 0  # allowed to, ucb goes back to the known optimum
+
+
+# -- the fit memo (codesign.outer.fitmemo): a replay recalls what a fit found -------------------------------
+
+class CountingMemo(dict):
+    """A memo that counts what it is asked and told."""
+
+    def __init__(self):
+        super().__init__()
+        self.recalled = 0
+
+    def get(self, key, default=None):
+        self.recalled += key in self
+        return super().get(key, default)
+
+
+def fitted_state(model):
+    return {k: np.array(v, copy=True) for k, v in vars(model).items() if k.endswith("_") and v is not None}
+
+
+@pytest.mark.parametrize("kind", ["gp", "classifier"])
+def test_a_recalled_fit_is_the_fit_and_the_random_stream_moves_on_alike(kind):
+    rng = np.random.default_rng(4)
+    X = rng.uniform(size=(14, 2))
+    y = np.sin(5 * X[:, 0]) + X[:, 1] ** 2
+    ok = X[:, 0] + 0.3 * X[:, 1] < 0.8
+
+    def fit(memo, stream):
+        if kind == "gp":
+            return GaussianProcess(restarts=3, memo=memo).fit(X, y, np.full(14, 1e-3), stream)
+        return FeasibilityClassifier(restarts=2, memo=memo).fit(X, ok, stream)
+
+    memo = CountingMemo()
+    plain_stream, first_stream, again_stream = (np.random.default_rng(9) for _ in range(3))
+    plain = fit(None, plain_stream)
+    first = fit(memo, first_stream)
+    assert memo.recalled == 0 and len(memo) == 1
+    again = fit(memo, again_stream)
+    assert memo.recalled == 1 and len(memo) == 1
+    for model in (first, again):
+        state = fitted_state(model)
+        assert state.keys() == fitted_state(plain).keys()
+        for name, value in fitted_state(plain).items():
+            np.testing.assert_array_equal(state[name], value, err_msg=name)  # bit for bit
+    # the restarts were drawn on a recall too: what the stream gives next is the same
+    assert plain_stream.uniform() == first_stream.uniform() == again_stream.uniform()
+    # other data is another key
+    other = GaussianProcess(memo=memo).fit(X, y + 1.0, np.full(14, 1e-3)) if kind == "gp" else \
+        FeasibilityClassifier(memo=memo).fit(X, ~ok)
+    assert len(memo) == 2 and fitted_state(other)

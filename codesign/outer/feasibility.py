@@ -41,6 +41,7 @@ from scipy.optimize import minimize
 from scipy.special import log_ndtr, ndtr, ndtri
 
 from ..bounds import positive_interval
+from .fitmemo import fit_key, recall_or_fit
 from ..kernels import se_kernel
 
 __all__ = ["FeasibilityClassifier"]
@@ -69,6 +70,9 @@ class FeasibilityClassifier:
     restarts : int
         Random starts of the hyperparameter fit besides the centre of the
         log box (drawn from the rng passed to :meth:`fit`).
+    memo : mapping, optional
+        Keeps the optimum of each fit under a digest of its inputs
+        (:mod:`codesign.outer.fitmemo`), as GaussianProcess does.
 
     Attributes (after fit)
     ----------------------
@@ -76,12 +80,13 @@ class FeasibilityClassifier:
     prior_mean_, signal_var_, lengthscales_, log_marginal_likelihood_
     """
 
-    def __init__(self, lengthscale_bounds=(0.05, 10.0), signal_var_bounds=(1e-2, 1e2), restarts=2):
+    def __init__(self, lengthscale_bounds=(0.05, 10.0), signal_var_bounds=(1e-2, 1e2), restarts=2, memo=None):
         self.lengthscale_bounds = positive_interval("lengthscale_bounds", lengthscale_bounds)
         self.signal_var_bounds = positive_interval("signal_var_bounds", signal_var_bounds)
         if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
             raise ValueError(f"restarts: expected an integer >= 0, got {restarts!r}")
         self.restarts = int(restarts)
+        self.memo = memo  # codesign.outer.fitmemo: a replayed fit recalls its optimum
 
     # ------------------------------------------------------------------ EP
     @staticmethod
@@ -165,16 +170,20 @@ class FeasibilityClassifier:
         diff2 = (X[:, None, :] - X[None, :, :]) ** 2
         box = np.log(np.array([self.signal_var_bounds] + [self.lengthscale_bounds] * d))
         starts = [box.mean(axis=1)] + [rng.uniform(box[:, 0], box[:, 1]) for _ in range(self.restarts)]
-        best = None
-        for x0 in starts:
-            res = minimize(self._negative_log_Z, x0, args=(diff2, y, m), jac=True, method="L-BFGS-B",
-                           bounds=box, options={"maxiter": 200})
-            if math.isfinite(res.fun) and (best is None or res.fun < best[0]):  # strict: ties keep the earlier
-                best = (float(res.fun), np.clip(res.x, box[:, 0], box[:, 1]))
-        if best is None:
-            raise FloatingPointError("feasibility classifier: the EP marginal likelihood is not finite at "
-                                     "any start")
-        theta = best[1]
+
+        def optimise():
+            best = None
+            for x0 in starts:
+                res = minimize(self._negative_log_Z, x0, args=(diff2, y, m), jac=True, method="L-BFGS-B",
+                               bounds=box, options={"maxiter": 200})
+                if math.isfinite(res.fun) and (best is None or res.fun < best[0]):  # strict: ties keep the earlier
+                    best = (float(res.fun), np.clip(res.x, box[:, 0], box[:, 1]))
+            if best is None:
+                raise FloatingPointError("feasibility classifier: the EP marginal likelihood is not finite at "
+                                         "any start")
+            return best[1]
+
+        theta = np.array(recall_or_fit(self.memo, fit_key("feasibility", diff2, y, [m], box, starts), optimise))
         self.prior_mean_ = m
         self.signal_var_ = math.exp(theta[0])
         self.lengthscales_ = np.exp(theta[1:])

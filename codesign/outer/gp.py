@@ -20,6 +20,7 @@ from scipy.optimize import minimize
 
 from ..bounds import positive_interval
 from ..kernels import se_kernel
+from .fitmemo import fit_key, recall_or_fit
 
 __all__ = ["GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood"]
 
@@ -148,6 +149,10 @@ class GaussianProcess:
         {"signal_var": alpha^2, "lengthscales": l (scalar or d values),
         "noise_floor": floor (default 0)} in y units: used as they are
         instead of the marginal-likelihood fit.
+    memo : mapping, optional
+        Keeps the marginal-likelihood optimum of each fit under a digest of
+        its inputs (:mod:`codesign.outer.fitmemo`); a fit whose inputs were
+        seen takes it instead of optimising again.
 
     Attributes
     ----------
@@ -159,7 +164,7 @@ class GaussianProcess:
 
     def __init__(self, noise="given+fitted", restarts=5, lengthscale_bounds=(0.02, 10.0),
                  signal_var_bounds=(1e-3, 1e3), noise_floor_bounds=(1e-8, 1.0), standardise=True,
-                 fixed_hyperparameters=None):
+                 fixed_hyperparameters=None, memo=None):
         if noise not in NOISE_MODES:
             raise ValueError(f"noise: expected one of {', '.join(NOISE_MODES)}, got {noise!r}")
         if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
@@ -182,6 +187,7 @@ class GaussianProcess:
                                  f"noise_floor >= 0, got {fixed}")
             fixed_hyperparameters = fixed
         self.fixed_hyperparameters = fixed_hyperparameters
+        self.memo = memo  # codesign.outer.fitmemo: a replayed fit recalls its optimum
 
     # ------------------------------------------------------------------ fit
     def _check_inputs(self, X, label="X_unit") -> np.ndarray:
@@ -288,14 +294,20 @@ class GaussianProcess:
 
         starts = [log_bounds.mean(axis=1)]  # the centre of the log box
         starts += [rng.uniform(log_bounds[:, 0], log_bounds[:, 1]) for _ in range(self.restarts)]
-        best = None
-        for x0 in starts:
-            res = minimize(nll_and_grad, x0, jac=True, method="L-BFGS-B", bounds=log_bounds,
-                           options={"maxiter": 200})
-            value = float(res.fun)
-            if best is None or value < best[0]:  # strict: ties keep the earlier start
-                best = (value, np.clip(res.x, log_bounds[:, 0], log_bounds[:, 1]))
-        nll, theta = best
+
+        def optimise():
+            best = None
+            for x0 in starts:
+                res = minimize(nll_and_grad, x0, jac=True, method="L-BFGS-B", bounds=log_bounds,
+                               options={"maxiter": 200})
+                value = float(res.fun)
+                if best is None or value < best[0]:  # strict: ties keep the earlier start
+                    best = (value, np.clip(res.x, log_bounds[:, 0], log_bounds[:, 1]))
+            return [best[0], *best[1]]
+
+        key = fit_key("gp", diff2, ys, nvs, [fit_floor], log_bounds, starts)
+        nll, *theta = recall_or_fit(self.memo, key, optimise)
+        theta = np.array(theta)
         if nll >= _FAILED_NLL:
             raise np.linalg.LinAlgError("GP hyperparameter fit: K_x could not be factorised at any start; "
                                         "increase noise_floor_bounds or use noise='given+fitted'")

@@ -162,6 +162,7 @@ class _OuterStrategy(abc.ABC):
         self._failed = np.zeros((0, d))  # failed designs, unit cube
         self.iteration = 0
         self.history: list[IterationSummary] = []  # append-only, one record per update
+        self.fit_memo = None  # codesign.outer.fitmemo mapping for the fits of update (a study's store sets one)
 
     # ------------------------------------------------------------------ data in
     def _unit_points(self, X, label):
@@ -428,7 +429,7 @@ class GPBatchBO(_OuterStrategy):
             return None
         ok = self._X[self._canonical()]
         failed = self._failed[np.lexsort(self._failed.T[::-1])]  # sorted by design: arrival order does not matter
-        return FeasibilityClassifier().fit(np.vstack([ok, failed]),
+        return FeasibilityClassifier(memo=self.fit_memo).fit(np.vstack([ok, failed]),
                                            np.r_[np.ones(ok.shape[0], bool), np.zeros(failed.shape[0], bool)], rng)
 
     def _optimum_pool(self, pool):
@@ -451,7 +452,7 @@ class GPBatchBO(_OuterStrategy):
         else:
             noise_var = None
         gp = GaussianProcess(noise=s["noise"], restarts=s["restarts"],
-                             lengthscale_bounds=s["lengthscale_bounds"]).fit(X, y, noise_var, rng)
+                             lengthscale_bounds=s["lengthscale_bounds"], memo=self.fit_memo).fit(X, y, noise_var, rng)
         self.gp_ = gp
         self.best_observed_ = float(y.min() if self.sense == "min" else y.max())
         mean, var = gp.predict(self.candidates.unit)
