@@ -15,7 +15,7 @@ from codesign.rig import fly
 from codesign.scenario import load_scenario
 import codesign.rig as rig_module
 
-QUICK_LIVE = ["duration=300"]  # the quick study's RGP-C episode at its nominal plant, shortened
+QUICK_LIVE = ["duration=150"]  # the quick study's RGP-C episode at its nominal plant, shortened (it explores from 10 s)
 
 
 def cli(*args, **kwargs):
@@ -129,7 +129,7 @@ def test_an_address_that_is_not_one_is_one_line(scenario):
 
 
 def test_a_rig_that_never_reconnects_is_one_line_from_the_adapter(tmp_path):
-    adapt = cli("adapt", "quick", "--set", "duration=300", "--live", "127.0.0.1:0", "--wait", "1",
+    adapt = cli("adapt", "quick", "--set", "duration=150", "--live", "127.0.0.1:0", "--wait", "1",
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     address = re.search(r"listening on (\S+)", adapt.stderr.readline()).group(1)
     import socket
@@ -144,9 +144,9 @@ def test_a_rig_that_never_reconnects_is_one_line_from_the_adapter(tmp_path):
 
 @pytest.mark.slow
 def test_adapt_live_over_a_pipe_with_the_rig_as_its_other_end(in_process):
-    adapt = cli("adapt", "quick", "--set", "duration=300", "--live", "-", stdin=subprocess.PIPE,
+    adapt = cli("adapt", "quick", "--set", "duration=150", "--live", "-", stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    rig = cli("rig", "quick", "--set", "duration=300", "--connect", "-", "--speed", "1000", stdin=adapt.stdout,
+    rig = cli("rig", "quick", "--set", "duration=150", "--connect", "-", "--speed", "1000", stdin=adapt.stdout,
               stdout=adapt.stdin, stderr=subprocess.PIPE)
     adapt.stdin.close()
     adapt.stdout.close()
