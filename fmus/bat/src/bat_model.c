@@ -141,16 +141,26 @@ static void wing_coefficients(double alpha, double aspect, double alpha_stall, d
 /* Velocity of body point r relative to the flow, in body axes: v_P - U. */
 static void air_relative_velocity(const BatEval *ev, const double U_body[3], const double r[3], double va[3])
 {
-    double vB[3] = {0, 0, 0}, omega[3] = {0, 0, 0}, wxr[3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 6; j++) {
-            vB[i] += ev->JB[6 * i + j] * ev->qd[j];
-            omega[i] += ev->W[6 * i + j] * ev->qd[j];
-        }
-    cross(omega, r, wxr);
+    const double *vB = ev->vB;
+    double wxr[3];
+    cross(ev->omega, r, wxr);
     for (int i = 0; i < 3; i++) {
         const double vB_body = ev->R[i] * vB[0] + ev->R[3 + i] * vB[1] + ev->R[6 + i] * vB[2];
         va[i] = vB_body + wxr[i] - U_body[i];
+    }
+}
+
+/* The bridle's velocity and the body's angular velocity, once per state. */
+static void body_velocities(BatEval *ev)
+{
+    for (int i = 0; i < 3; i++) {
+        double vB = 0.0, omega = 0.0;
+        for (int j = 0; j < 6; j++) {
+            vB += ev->JB[6 * i + j] * ev->qd[j];
+            omega += ev->W[6 * i + j] * ev->qd[j];
+        }
+        ev->vB[i] = vB;
+        ev->omega[i] = omega;
     }
 }
 
@@ -266,7 +276,15 @@ void bat_winch(const BatVariables *v, const double x0[BAT_NX], double dt, double
     }
 }
 
-void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
+void bat_inputs_of(const BatVariables *v, BatInputs *in)
+{
+    in->rudder = v->rudder;
+    in->wind[0] = v->v_wind_x;
+    in->wind[1] = v->v_wind_y;
+    in->wind[2] = v->v_wind_z;
+}
+
+void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, const double x[BAT_NX],
              double xdot[BAT_NX], BatEval *ev_out)
 {
     BatEval local, *ev = ev_out ? ev_out : &local;
@@ -291,8 +309,9 @@ void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
     ev->qdd[4] = tp[2];
     ev->qdd[5] = pp[2];
     bat_kinematics(q, ev->R, ev->pB, ev->JB, ev->W, &d->inertial);
+    body_velocities(ev);
 
-    const double U[3] = {v->v_wind_x, v->v_wind_y, v->v_wind_z};
+    const double *U = in->wind;
     double U_body[3];
     for (int i = 0; i < 3; i++)
         U_body[i] = ev->R[i] * U[0] + ev->R[3 + i] * U[1] + ev->R[6 + i] * U[2];
@@ -306,7 +325,7 @@ void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
         const double alpha_hull = atan2(va[2], fabs(va[0]) + 1e-12);
         stabiliser_forces(v, ev, U_body, d->r_H, d->A_H, v->AR_H, 2, v->incidence_H - v->downwash_H * alpha_hull, Q);
         /* the fin stands above the hull's wake: no sidewash */
-        stabiliser_forces(v, ev, U_body, d->r_V, d->A_V, v->AR_V, 1, -v->rudder_effectiveness * v->rudder, Q);
+        stabiliser_forces(v, ev, U_body, d->r_V, d->A_V, v->AR_V, 1, -v->rudder_effectiveness * in->rudder, Q);
     }
     /* twist damping acts on the twist Theta + Psi (see derive_bat.py) */
     const double twist_moment = -v->twist_damping * (qd[0] + qd[2]);
@@ -359,14 +378,11 @@ void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX])
 {
     double xdot[BAT_NX];
     BatEval ev;
-    bat_rhs(v, d, x, xdot, &ev);
-    const double *R = ev.R;
-    double omega[3] = {0, 0, 0}, vB[3] = {0, 0, 0}, wxr[3], pos[3], vel[3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 6; j++) {
-            omega[i] += ev.W[6 * i + j] * ev.qd[j];
-            vB[i] += ev.JB[6 * i + j] * ev.qd[j];
-        }
+    BatInputs in;
+    bat_inputs_of(v, &in);
+    bat_rhs(v, &in, d, x, xdot, &ev);
+    const double *R = ev.R, *omega = ev.omega, *vB = ev.vB;
+    double wxr[3], pos[3], vel[3];
     cross(omega, d->r_cm, wxr);
     for (int i = 0; i < 3; i++) {
         pos[i] = ev.pB[i] + R[3 * i] * d->r_cm[0] + R[3 * i + 1] * d->r_cm[1] + R[3 * i + 2] * d->r_cm[2];

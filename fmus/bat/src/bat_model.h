@@ -16,10 +16,22 @@ typedef struct {
     double A_body, A_H, A_V, k_induced_body;
 } BatDerived;
 
+/* The inputs that may change within a step (interpolated from their
+   derivatives): the rudder and the flow.  The winch commands are held. */
+typedef struct {
+    double rudder;
+    double wind[3];
+} BatInputs;
+
+/* The inputs of v held over the step. */
+void bat_inputs_of(const BatVariables *v, BatInputs *in);
+
 /* Everything the right-hand side produces for one state. */
 typedef struct {
     double q[6], qd[6], qdd[6];
     double R[9], pB[3], JB[18], W[18];
+    double vB[3];         /* bridle velocity JB qd, ground frame */
+    double omega[3];      /* body angular velocity W qd, body frame */
     double tension;
     double multiplier_L;  /* Lagrange multiplier of L_t: the tethers' total pull, N */
     double Q[6];          /* generalized forces of the flow and the twist damping */
@@ -36,8 +48,9 @@ void bat_derive(const BatVariables *v, BatDerived *d);
 /* Initial state from the initial-condition parameters; 0 on success. */
 int bat_initial_state(const BatVariables *v, double x[BAT_NX], char *msg, size_t msglen);
 
-/* State derivative; ev (optional) receives the intermediate quantities. */
-void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
+/* State derivative with the parameters and winch commands of v and the
+   rudder and flow of in; ev (optional) receives the intermediate quantities. */
+void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, const double x[BAT_NX],
              double xdot[BAT_NX], BatEval *ev);
 
 /* Tether lengths and speeds (x[6..11]) dt after x0 with the commands of v

@@ -15,6 +15,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "bat_solver.h"
@@ -85,15 +86,15 @@ static double smooth_value(const BatSnapshot *s, int slot, double t)
     return ((const double *)&s->v)[SMOOTH_INPUTS[slot]] + tau * (d[0] + 0.5 * tau * d[1]);
 }
 
-/* The variables with the inputs at time t: v itself unless some input interpolates. */
-static const BatVariables *inputs_at(const BatSolver *b, double t, BatVariables *scratch)
+/* The rudder and the flow at time t (their held values unless they interpolate). */
+static void inputs_at(const BatSolver *b, double t, BatInputs *in)
 {
+    bat_inputs_of(&b->s.v, in);
     if (!b->s.interpolating)
-        return &b->s.v;
-    *scratch = b->s.v;
+        return;
+    double *value[BAT_N_SMOOTH] = {&in->rudder, &in->wind[0], &in->wind[1], &in->wind[2]};
     for (int i = 0; i < BAT_N_SMOOTH; i++)
-        ((double *)scratch)[SMOOTH_INPUTS[i]] = smooth_value(&b->s, i, t);
-    return scratch;
+        *value[i] = smooth_value(&b->s, i, t);
 }
 
 /* Moves an interpolating input's anchor to the current time (its value to
@@ -158,10 +159,11 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
 {
     BatSolver *b = (BatSolver *)user;
     double x[BAT_NX], xdot[BAT_NX];
-    BatVariables scratch;
+    BatInputs in;
     BatEval ev;
     full_state(b, t, N_VGetArrayPointer(y), x);
-    bat_rhs(inputs_at(b, t, &scratch), &b->d, x, xdot, &ev);
+    inputs_at(b, t, &in);
+    bat_rhs(&b->s.v, &in, &b->d, x, xdot, &ev);
     if (!b->roots_on && !b->margin_crossed) {
         /* every evaluation is a sample of the failure conditions, at least one per internal step */
         double g[N_ROOTS];
@@ -182,24 +184,21 @@ static int cvode_rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
    reuses one for up to 51 steps; its restart would recompute it every
    doStep, so the last one serves again unless it is BAT_JACOBIAN_MAX_AGE
    doSteps old or CVODE asks twice within a doStep (the iteration failed). */
-static int jacobian(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user, N_Vector tmp1, N_Vector tmp2,
-                    N_Vector tmp3)
+static void update_jacobian(BatSolver *b, realtype t, N_Vector y, N_Vector fy)
 {
-    (void)tmp1; (void)tmp2; (void)tmp3;
-    BatSolver *b = (BatSolver *)user;
     BatSnapshot *s = &b->s;
     if (s->jacobian_age >= BAT_JACOBIAN_MAX_AGE || s->jacobian_calls > 0) {
         const double *yv = N_VGetArrayPointer(y), *f0 = N_VGetArrayPointer(fy);
         const double sqrt_eps = sqrt(DBL_EPSILON);
-        BatVariables scratch;
-        const BatVariables *v = inputs_at(b, t, &scratch);
+        BatInputs in;
+        inputs_at(b, t, &in);
         for (int j = 0; j < BAT_NM; j++) {
             double x[BAT_NX], xdot[BAT_NX];
             full_state(b, t, yv, x);
             /* angles and rates are of order 1 (rad, rad/s) */
             const double increment = sqrt_eps * fmax(fabs(yv[j]), 0.1);
             x[j] += increment;
-            bat_rhs(v, &b->d, x, xdot, NULL);
+            bat_rhs(&s->v, &in, &b->d, x, xdot, NULL);
             b->jacobian_rhs_evals++;
             for (int i = 0; i < BAT_NM; i++)
                 s->jacobian[j * BAT_NM + i] = (xdot[i] - f0[i]) / increment;
@@ -207,10 +206,136 @@ static int jacobian(realtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user
         s->jacobian_age = 0;
     }
     s->jacobian_calls++;
-    for (int j = 0; j < BAT_NM; j++)
-        for (int i = 0; i < BAT_NM; i++)
-            SM_ELEMENT_D(J, i, j) = s->jacobian[j * BAT_NM + i];
+}
+
+/* CVODE's linear system A = I - gamma J (CVodeSetLinSysFn), written straight
+   from the kept Jacobian: the same decisions and the same numbers as CVODE's
+   own (copy the saved J, or call the Jacobian when it is not ok, then scale
+   and add I), without its matrix copies. */
+static int linear_system(realtype t, N_Vector y, N_Vector fy, SUNMatrix A, booleantype jok, booleantype *jcur,
+                         realtype gamma, void *user, N_Vector tmp1, N_Vector tmp2, N_Vector tmp3)
+{
+    (void)tmp1; (void)tmp2; (void)tmp3;
+    BatSolver *b = (BatSolver *)user;
+    if (!jok)
+        update_jacobian(b, t, y, fy);
+    *jcur = !jok;
+    const double c = -gamma, *jac = b->s.jacobian;
+    double *a = SM_DATA_D(A); /* column-major, as s.jacobian */
+    for (int k = 0; k < BAT_NM * BAT_NM; k++)
+        a[k] = c * jac[k];
+    for (int i = 0; i < BAT_NM; i++)
+        a[i * BAT_NM + i] += 1.0;
     return 0;
+}
+
+/* ---- a 6x6 dense LU solver for CVODE ------------------------------------ */
+
+/* The elimination of SUNDIALS' dense solver (partial pivoting, column by
+   column, multipliers scaled by the pivot's reciprocal), in the same order of
+   operations, at the fixed size BAT_NM: the same factors and solutions, bit
+   for bit, for a fraction of the generic code's instructions. */
+typedef struct {
+    int pivot[BAT_NM];
+    sunindextype last_flag;
+} SmallDense;
+
+static SUNLinearSolver_Type small_dense_type(SUNLinearSolver S) { (void)S; return SUNLINEARSOLVER_DIRECT; }
+static SUNLinearSolver_ID small_dense_id(SUNLinearSolver S) { (void)S; return SUNLINEARSOLVER_CUSTOM; }
+static int small_dense_initialize(SUNLinearSolver S) { ((SmallDense *)S->content)->last_flag = 0; return SUNLS_SUCCESS; }
+static sunindextype small_dense_last_flag(SUNLinearSolver S) { return ((SmallDense *)S->content)->last_flag; }
+
+static int small_dense_setup(SUNLinearSolver S, SUNMatrix A)
+{
+    SmallDense *lu = (SmallDense *)S->content;
+    double *a = SM_DATA_D(A); /* a[j * BAT_NM + i] = A(i, j) */
+    for (int k = 0; k < BAT_NM; k++) {
+        double *col_k = a + k * BAT_NM;
+        int l = k;
+        for (int i = k + 1; i < BAT_NM; i++)
+            if (fabs(col_k[i]) > fabs(col_k[l]))
+                l = i;
+        lu->pivot[k] = l;
+        if (col_k[l] == 0.0) {
+            lu->last_flag = k + 1;
+            return SUNLS_LUFACT_FAIL; /* recoverable: CVODE retries with a smaller step */
+        }
+        if (l != k)
+            for (int j = 0; j < BAT_NM; j++) {
+                const double temp = a[j * BAT_NM + l];
+                a[j * BAT_NM + l] = a[j * BAT_NM + k];
+                a[j * BAT_NM + k] = temp;
+            }
+        const double mult = 1.0 / col_k[k];
+        for (int i = k + 1; i < BAT_NM; i++)
+            col_k[i] *= mult;
+        for (int j = k + 1; j < BAT_NM; j++) {
+            double *col_j = a + j * BAT_NM;
+            const double a_kj = col_j[k];
+            if (a_kj != 0.0)
+                for (int i = k + 1; i < BAT_NM; i++)
+                    col_j[i] -= a_kj * col_k[i];
+        }
+    }
+    lu->last_flag = 0;
+    return SUNLS_SUCCESS;
+}
+
+static int small_dense_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector rhs, realtype tol)
+{
+    (void)tol;
+    const SmallDense *lu = (const SmallDense *)S->content;
+    const double *a = SM_DATA_D(A);
+    double *v = N_VGetArrayPointer(x);
+    memcpy(v, N_VGetArrayPointer(rhs), BAT_NM * sizeof(double));
+    for (int k = 0; k < BAT_NM; k++) {
+        const int pk = lu->pivot[k];
+        if (pk != k) {
+            const double tmp = v[k];
+            v[k] = v[pk];
+            v[pk] = tmp;
+        }
+    }
+    for (int k = 0; k < BAT_NM - 1; k++)
+        for (int i = k + 1; i < BAT_NM; i++)
+            v[i] -= a[k * BAT_NM + i] * v[k];
+    for (int k = BAT_NM - 1; k > 0; k--) {
+        v[k] /= a[k * BAT_NM + k];
+        for (int i = 0; i < k; i++)
+            v[i] -= a[k * BAT_NM + i] * v[k];
+    }
+    v[0] /= a[0];
+    return SUNLS_SUCCESS;
+}
+
+static int small_dense_free(SUNLinearSolver S)
+{
+    if (!S)
+        return SUNLS_SUCCESS;
+    free(S->content);
+    S->content = NULL;
+    SUNLinSolFreeEmpty(S);
+    return SUNLS_SUCCESS;
+}
+
+static SUNLinearSolver small_dense_create(SUNContext ctx)
+{
+    SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
+    if (!S)
+        return NULL;
+    S->content = calloc(1, sizeof(SmallDense));
+    if (!S->content) {
+        SUNLinSolFreeEmpty(S);
+        return NULL;
+    }
+    S->ops->gettype = small_dense_type;
+    S->ops->getid = small_dense_id;
+    S->ops->initialize = small_dense_initialize;
+    S->ops->setup = small_dense_setup;
+    S->ops->solve = small_dense_solve;
+    S->ops->lastflag = small_dense_last_flag;
+    S->ops->free = small_dense_free;
+    return S;
 }
 
 /* Root functions: the failure margins. */
@@ -218,10 +343,11 @@ static int cvode_roots(realtype t, N_Vector y, realtype *g, void *user)
 {
     BatSolver *b = (BatSolver *)user;
     double x[BAT_NX], xdot[BAT_NX];
-    BatVariables scratch;
+    BatInputs in;
     BatEval ev;
     full_state(b, t, N_VGetArrayPointer(y), x);
-    bat_rhs(inputs_at(b, t, &scratch), &b->d, x, xdot, &ev);
+    inputs_at(b, t, &in);
+    bat_rhs(&b->s.v, &in, &b->d, x, xdot, &ev);
     failure_margins(b, x, &ev, g);
     return 0;
 }
@@ -273,9 +399,9 @@ int bat_solver_create(BatSolver *b)
        yaw-rate mode (about -160 /s) and the stiff coupling of the rates would
        keep a fixed-point iteration below about 1 ms steps */
     b->J = SUNDenseMatrix(BAT_NM, BAT_NM, b->ctx);
-    b->LS = b->J ? SUNLinSol_Dense(b->y, b->J, b->ctx) : NULL;
+    b->LS = b->J ? small_dense_create(b->ctx) : NULL;
     if (!b->LS || CVodeSetLinearSolver(b->cvode, b->LS, b->J) != CV_SUCCESS
-        || CVodeSetJacFn(b->cvode, jacobian) != CV_SUCCESS)
+        || CVodeSetLinSysFn(b->cvode, linear_system) != CV_SUCCESS)
         return 1;
     CVodeSetUserData(b->cvode, b);
     CVodeSetErrHandlerFn(b->cvode, cvode_error_handler, b);
@@ -337,9 +463,13 @@ static int set_roots(BatSolver *b, int on)
 /* The outputs of state x at time t, written into *out (the inputs at t when they interpolate). */
 static void outputs_at(const BatSolver *b, double t, const double x[BAT_NX], BatVariables *out)
 {
-    const BatVariables *v = inputs_at(b, t, out);
-    if (v != out)
-        *out = *v;
+    BatInputs in;
+    inputs_at(b, t, &in);
+    *out = b->s.v;
+    out->rudder = in.rudder;
+    out->v_wind_x = in.wind[0];
+    out->v_wind_y = in.wind[1];
+    out->v_wind_z = in.wind[2];
     bat_outputs(out, &b->d, x);
 }
 
