@@ -34,7 +34,9 @@ endif()
 # that the FMI 2.0 and FMI 3.0 binaries loaded in one process cannot clash
 add_library(bat_core OBJECT src/bat_solver.c src/bat_model.c src/bat_generated.c)
 target_include_directories(bat_core PRIVATE src ${SUNDIALS_INCLUDE_DIR})
-target_compile_options(bat_core PRIVATE -Wall -Wextra -O2)
+# -O3 unrolls the fixed-size loops of the Lagrange assembly and the 6x6 LU
+# (no -ffast-math and no FMA: the same results as -O2, bit for bit)
+target_compile_options(bat_core PRIVATE -Wall -Wextra -O3)
 set_target_properties(bat_core PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 
 # the static archives go in with their symbols hidden so that a second FMU

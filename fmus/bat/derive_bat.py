@@ -23,13 +23,25 @@ It rewrites fmus/bat/src/bat_generated.c and bat_generated.h.  The model:
   and it yields the Munk moment); gravity at the centre of mass, buoyancy at
   the centre of buoyancy.
 
-Lagrange's equation for each free coordinate i:
-    sum_j D_ij qdd_j + h_i = Q_i      (eq 6 with C qd + g folded into h)
-and for L_t, whose multiplier is the tether tension:
-    tension = Q_L - (a_L . qdd_free + c_L),
+The generated code is the kinematics: R, p_B, its Jacobian J_B = dp_B/dQ,
+the angular-velocity map W (omega_b = W Qdot) and their rates
+H = d(J_B Qdot)/dQ (= dJ_B/dt, J_B being a gradient), dW/dt and
+d(W Qdot)/dQ, plus the energy T + V.  bat_model.c assembles Lagrange's
+equations from them (eq 6): with T = sum_b 1/2 e_b^T K_b e_b over the
+centre of mass, the centre of buoyancy relative to U and the rotation,
+e_b = A_b Qdot - u_b,
+
+    d/dt dT/dQdot - dT/dQ = sum_b A_b^T K_b (A_b Qdd + G_b Qdot)
+                            + (dA_b/dt - G_b)^T K_b e_b,   G_b = de_b/dQ,
+
+for each free coordinate i: sum_j D_ij qdd_j + h_i = Q_i, and for L_t, whose
+multiplier is the tether tension: tension = Q_L - (a_L . qdd_free + c_L),
 and likewise for theta' and phi', whose multipliers are the pitch and roll
 moments the tethers carry: M = Q - (a_M qdd_free + c_M).  With eqs 2-4 they
-split the tension among the three tethers (bat_model.c).
+split the tension among the three tethers (bat_model.c).  Until issue 16
+this script expanded those rows symbolically (sp.diff of T and V); the
+generated rows cost about three times the instructions of the assembly
+(docs/bat_model.md, "The cost of one control step").
 """
 from __future__ import annotations
 
@@ -37,6 +49,8 @@ import pathlib
 import sys
 
 import sympy as sp
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.precedence import PRECEDENCE
 
 HERE = pathlib.Path(__file__).resolve().parent
 OUT_C = HERE / "src" / "bat_generated.c"
@@ -115,37 +129,45 @@ def model():
     z_B = (p_B + R * r_B)[2]
     V = m * g * z_C - Bf * z_B
 
-    def lagrange_row(i):
-        p_i = sp.diff(T, qd[i])
-        row = sum(sp.diff(p_i, qd[j]) * qdd[j] + sp.diff(p_i, q[j]) * qd[j]
-                  for j in range(NQ))
-        return row - sp.diff(T, q[i]) + sp.diff(V, q[i])
-
-    rows = [lagrange_row(i) for i in FREE + PRESCRIBED]
-    zero_free = {qdd[j]: 0 for j in FREE}
-    D = sp.Matrix([[sp.diff(rows[a], qdd[j]) for j in FREE] for a in range(3)])
-    h = sp.Matrix([rows[a].subs(zero_free) for a in range(3)])
-    a_L = sp.Matrix([sp.diff(rows[3], qdd[j]) for j in FREE])
-    c_L = rows[3].subs(zero_free)
-    a_M = sp.Matrix([[sp.diff(rows[a], qdd[j]) for j in FREE] for a in (4, 5)])
-    c_M = sp.Matrix([rows[a].subs(zero_free) for a in (4, 5)])
+    # rates of the kinematics, for the Lagrange rows assembled in bat_model.c
+    H = (J_B * qd).jacobian(q)
+    W_dot = sp.Matrix(3, NQ, lambda i, j: sum(sp.diff(W[i, j], q[k]) * qd[k] for k in range(NQ)))
+    W_q = (W * qd).jacobian(q)
     energy = T + V
     return dict(q=q, qd=qd, qdd=qdd, P=P, names=names, U=U, R=R, W=W,
-                p_B=p_B, J_B=J_B, D=D, h=h, a_L=a_L, c_L=c_L, a_M=a_M, c_M=c_M, energy=energy)
+                L_eff=L_eff, p_B=p_B, J_B=J_B, H=H, W_dot=W_dot, W_q=W_q, T=T, V=V, energy=energy)
 
 
-def c_function(name, args, outputs, symbol_map):
-    """C source of one function computing the named output expressions."""
+class CPrinter(C99CodePrinter):
+    """C99, with small integer powers as products (pow(x, 3) is a libm call)."""
+
+    def _print_Pow(self, expr):
+        base, exp = expr.as_base_exp()
+        if exp.is_Integer and 2 <= abs(exp) <= 4:
+            product = "*".join([self.parenthesize(base, PRECEDENCE["Mul"] + 1)] * abs(int(exp)))
+            return product if exp > 0 else f"1.0/({product})"
+        return super()._print_Pow(expr)
+
+
+def ccode(expr):
+    return CPrinter().doprint(expr)
+
+
+def c_function(name, args, outputs, symbol_map, prelude=()):
+    """C source of one function computing the named output expressions;
+    prelude: (symbol, expression) pairs computed first, which the outputs use."""
     exprs = [e for _, mat in outputs for e in mat]
     subexprs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"),
                                optimizations="basic")
     lines = [f"void {name}({args})", "{"]
+    for sym, e in prelude:
+        lines.append(f"    const double {sym} = {ccode(e.xreplace(symbol_map))};")
     for sym, e in subexprs:
-        lines.append(f"    const double {sym} = {sp.ccode(e.xreplace(symbol_map))};")
+        lines.append(f"    const double {sym} = {ccode(e.xreplace(symbol_map))};")
     k = 0
     for out, mat in outputs:
         for idx in range(len(mat)):
-            lines.append(f"    {out}[{idx}] = {sp.ccode(reduced[k].xreplace(symbol_map))};")
+            lines.append(f"    {out}[{idx}] = {ccode(reduced[k].xreplace(symbol_map))};")
             k += 1
     lines.append("}")
     return "\n".join(lines)
@@ -156,8 +178,8 @@ def c_scalar_function(name, args, expr, symbol_map):
                                optimizations="basic")
     lines = [f"double {name}({args})", "{"]
     for sym, e in subexprs:
-        lines.append(f"    const double {sym} = {sp.ccode(e.xreplace(symbol_map))};")
-    lines.append(f"    return {sp.ccode(reduced[0].xreplace(symbol_map))};")
+        lines.append(f"    const double {sym} = {ccode(e.xreplace(symbol_map))};")
+    lines.append(f"    return {ccode(reduced[0].xreplace(symbol_map))};")
     lines.append("}")
     return "\n".join(lines)
 
@@ -178,21 +200,16 @@ def generate():
               "typedef struct {"]
     struct += [f"    double {n};" for n in M["names"]]
     struct += ["} BatInertial;"]
-    kin_args = "const double q[6], double R[9], double pB[3], double JB[18], double W[18], const BatInertial *p"
-    dyn_args = ("const double q[6], const double qd[6], const double qdd[6], "
-                "const double U[3], const BatInertial *p, double D[9], double h[3], "
-                "double aL[3], double cL[1]")
+    kin_args = ("const double q[6], const double qd[6], double R[9], double pB[3], double JB[18], double W[18], "
+                "double H[18], double Wdot[18], double Wq[18], const BatInertial *p")
     en_args = "const double q[6], const double qd[6], const double U[3], const BatInertial *p"
-    mom_args = ("const double q[6], const double qd[6], const double qdd[6], "
-                "const double U[3], const BatInertial *p, double aM[6], double cM[2]")
 
-    kin = c_function("bat_kinematics", kin_args,
-                     [("R", M["R"]), ("pB", M["p_B"]), ("JB", M["J_B"]), ("W", M["W"])],
-                     symbol_map)
-    dyn = c_function("bat_lagrange", dyn_args,
-                     [("D", M["D"]), ("h", M["h"]), ("aL", M["a_L"]),
-                      ("cL", sp.Matrix([M["c_L"]]))], symbol_map)
-    mom = c_function("bat_tether_moments", mom_args, [("aM", M["a_M"]), ("cM", M["c_M"])], symbol_map)
+    # the trifilar length once: its powers (1/L_eff, L_eff^-3) are products of it
+    L_eff = sp.Symbol("L_eff", positive=True)
+    kinematics = [(name, M[key].subs(M["L_eff"], L_eff)) for name, key in
+                  (("R", "R"), ("pB", "p_B"), ("JB", "J_B"), ("W", "W"), ("H", "H"), ("Wdot", "W_dot"),
+                   ("Wq", "W_q"))]
+    kin = c_function("bat_kinematics", kin_args, kinematics, symbol_map, prelude=[(L_eff, M["L_eff"])])
     en = c_scalar_function("bat_energy", en_args, M["energy"], symbol_map)
 
     banner = "/* Generated by fmus/bat/derive_bat.py; do not edit. */\n"
@@ -200,20 +217,15 @@ def generate():
         "#ifndef BAT_GENERATED_H", "#define BAT_GENERATED_H", "",
         *struct, "",
         "/* Rotation body->ground R (row-major), bridle position pB, its Jacobian",
-        "   JB = d pB / dQ (3x6 row-major) and the body angular-velocity map",
-        "   omega_b = W Qdot (3x6 row-major). */",
+        "   JB = d pB / dQ (3x6 row-major), the body angular-velocity map",
+        "   omega_b = W Qdot (3x6 row-major) and their rates: H = d(JB Qdot)/dQ",
+        "   (= dJB/dt), Wdot = dW/dt and Wq = d(W Qdot)/dQ (3x6 row-major). */",
         f"void bat_kinematics({kin_args});",
-        "/* Lagrange rows: D qdd_free + h = Q_free; tension = Q_L - aL.qdd_free - cL.",
-        "   qdd[0..2] are ignored, qdd[3..5] are the prescribed accelerations. */",
-        f"void bat_lagrange({dyn_args});",
-        "/* Lagrange rows of theta' and phi' (aM 2x3 row-major): the pitch and roll",
-        "   moments the tethers carry are Q_4,5 - aM.qdd_free - cM. */",
-        f"void bat_tether_moments({mom_args});",
         "/* Kinetic (rigid + added mass, relative to U) plus potential energy. */",
         f"double bat_energy({en_args});",
         "", "#endif", ""])
     source = banner + "\n".join([
-        "#include <math.h>", '#include "bat_generated.h"', "", kin, "", dyn, "", mom, "", en, ""])
+        "#include <math.h>", '#include "bat_generated.h"', "", kin, "", en, ""])
     return header, source
 
 

@@ -24,15 +24,10 @@ typedef struct {
 } BatInertial;
 
 /* Rotation body->ground R (row-major), bridle position pB, its Jacobian
-   JB = d pB / dQ (3x6 row-major) and the body angular-velocity map
-   omega_b = W Qdot (3x6 row-major). */
-void bat_kinematics(const double q[6], double R[9], double pB[3], double JB[18], double W[18], const BatInertial *p);
-/* Lagrange rows: D qdd_free + h = Q_free; tension = Q_L - aL.qdd_free - cL.
-   qdd[0..2] are ignored, qdd[3..5] are the prescribed accelerations. */
-void bat_lagrange(const double q[6], const double qd[6], const double qdd[6], const double U[3], const BatInertial *p, double D[9], double h[3], double aL[3], double cL[1]);
-/* Lagrange rows of theta' and phi' (aM 2x3 row-major): the pitch and roll
-   moments the tethers carry are Q_4,5 - aM.qdd_free - cM. */
-void bat_tether_moments(const double q[6], const double qd[6], const double qdd[6], const double U[3], const BatInertial *p, double aM[6], double cM[2]);
+   JB = d pB / dQ (3x6 row-major), the body angular-velocity map
+   omega_b = W Qdot (3x6 row-major) and their rates: H = d(JB Qdot)/dQ
+   (= dJB/dt), Wdot = dW/dt and Wq = d(W Qdot)/dQ (3x6 row-major). */
+void bat_kinematics(const double q[6], const double qd[6], double R[9], double pB[3], double JB[18], double W[18], double H[18], double Wdot[18], double Wq[18], const BatInertial *p);
 /* Kinetic (rigid + added mass, relative to U) plus potential energy. */
 double bat_energy(const double q[6], const double qd[6], const double U[3], const BatInertial *p);
 

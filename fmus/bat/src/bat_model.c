@@ -243,6 +243,120 @@ static void stabiliser_forces(const BatVariables *v, const BatEval *ev, const do
     add_generalized_force(ev, r, F, zero, Q);
 }
 
+/* Lagrange's equations of eq 6 for all six coordinates, assembled from the
+   kinematics (derive_bat.py): T = sum_b 1/2 e_b^T K_b e_b over the centre of
+   mass (K = m), the centre of buoyancy relative to the flow (K = M_a) and the
+   rotation (K = I_C + J_a), e_b = A_b Qdot - u_b.  Row k is
+       sum_b [A_b^T K_b (A_b Qdd + G_b Qdot) + (dA_b/dt - G_b)^T K_b e_b]_k + dV/dq_k,
+   G_b = de_b/dQ.  For a body point r: A = R^T JB - [r]x W, u = R^T U (centre
+   of buoyancy) or 0, and with dR/dq_j = R [W_j]x,
+       G_b Qdot = -omega x s + R^T (H Qdot) + (Wq Qdot) x r,   s = R^T (JB Qdot - U),
+       (dA/dt - G)_j = W_j x s - omega x (R^T JB)_j + r x (Wq - Wdot)_j;
+   for the rotation A = W, G = Wq, dA/dt = Wdot.  With the free accelerations
+   left out this gives coefficient rows a[k] (of qdd_free) and rests c[k]:
+   row k = a[k] . qdd_free + c[k]. */
+static void add_body_term(const double A[3][6], const double F[3][6], const double e[3], const double w[3],
+                          const double K[3], double a[6][3], double c[6])
+{
+    double KA[3][6], Ke[3];
+    for (int i = 0; i < 3; i++) {
+        Ke[i] = K[i] * e[i];
+        for (int k = 0; k < 6; k++)
+            KA[i][k] = K[i] * A[i][k];
+    }
+    for (int k = 0; k < 6; k++) {
+        c[k] += KA[0][k] * w[0] + KA[1][k] * w[1] + KA[2][k] * w[2]
+                + F[0][k] * Ke[0] + F[1][k] * Ke[1] + F[2][k] * Ke[2];
+        for (int j = 0; j < 3; j++)
+            a[k][j] += KA[0][k] * A[0][j] + KA[1][k] * A[1][j] + KA[2][k] * A[2][j];
+    }
+}
+
+/* The term of body point r with K, s = R^T (JB Qdot - U) (U = 0 for the centre of mass). */
+static void add_point_term(const BatEval *ev, const double RtJ[3][6], const double wxRtJ[3][6],
+                           const double dW[3][6], const double RtHqd[3], const double Wqqd[3],
+                           const double s[3], const double r[3], const double K[3], const double qdd[6],
+                           double a[6][3], double c[6])
+{
+    double A[3][6], F[3][6];
+    for (int j = 0; j < 6; j++) {
+        const double Wj[3] = {ev->W[j], ev->W[6 + j], ev->W[12 + j]};
+        const double dWj[3] = {dW[0][j], dW[1][j], dW[2][j]};
+        double rxW[3], Wxs[3], rxdW[3];
+        cross(r, Wj, rxW);
+        cross(Wj, s, Wxs);
+        cross(r, dWj, rxdW);
+        for (int i = 0; i < 3; i++) {
+            A[i][j] = RtJ[i][j] - rxW[i];
+            F[i][j] = Wxs[i] - wxRtJ[i][j] + rxdW[i];
+        }
+    }
+    double wxr[3], wxs[3], Wqxr[3], e[3], w[3];
+    cross(ev->omega, r, wxr);
+    cross(ev->omega, s, wxs);
+    cross(Wqqd, r, Wqxr);
+    for (int i = 0; i < 3; i++) {
+        e[i] = s[i] + wxr[i];
+        w[i] = A[i][3] * qdd[3] + A[i][4] * qdd[4] + A[i][5] * qdd[5] - wxs[i] + RtHqd[i] + Wqxr[i];
+    }
+    add_body_term(A, F, e, w, K, a, c);
+}
+
+static void lagrange_rows(const BatEval *ev, const BatDerived *d, const double U[3], double a[6][3], double c[6])
+{
+    const BatInertial *p = &d->inertial;
+    const double *R = ev->R, *qd = ev->qd, *qdd = ev->qdd;
+    double RtJ[3][6], wxRtJ[3][6], dW[3][6], Hqd[3] = {0, 0, 0}, Wqqd[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 6; j++) {
+            RtJ[i][j] = R[i] * ev->JB[j] + R[3 + i] * ev->JB[6 + j] + R[6 + i] * ev->JB[12 + j];
+            dW[i][j] = ev->Wq[6 * i + j] - ev->Wdot[6 * i + j];
+            Hqd[i] += ev->H[6 * i + j] * qd[j];
+            Wqqd[i] += ev->Wq[6 * i + j] * qd[j];
+        }
+    for (int j = 0; j < 6; j++) {
+        const double RtJj[3] = {RtJ[0][j], RtJ[1][j], RtJ[2][j]};
+        double wx[3];
+        cross(ev->omega, RtJj, wx);
+        wxRtJ[0][j] = wx[0]; wxRtJ[1][j] = wx[1]; wxRtJ[2][j] = wx[2];
+    }
+    double RtHqd[3], s_C[3], s_B[3];
+    for (int i = 0; i < 3; i++) {
+        RtHqd[i] = R[i] * Hqd[0] + R[3 + i] * Hqd[1] + R[6 + i] * Hqd[2];
+        s_C[i] = R[i] * ev->vB[0] + R[3 + i] * ev->vB[1] + R[6 + i] * ev->vB[2];
+        s_B[i] = R[i] * (ev->vB[0] - U[0]) + R[3 + i] * (ev->vB[1] - U[1]) + R[6 + i] * (ev->vB[2] - U[2]);
+    }
+    for (int k = 0; k < 6; k++) {
+        c[k] = 0.0;
+        a[k][0] = a[k][1] = a[k][2] = 0.0;
+    }
+    const double K_C[3] = {p->m, p->m, p->m}, K_B[3] = {p->max, p->may, p->maz};
+    const double r_C[3] = {p->xC, 0.0, p->zC}, r_B[3] = {p->xB, 0.0, p->zB};
+    add_point_term(ev, RtJ, wxRtJ, dW, RtHqd, Wqqd, s_C, r_C, K_C, qdd, a, c);
+    add_point_term(ev, RtJ, wxRtJ, dW, RtHqd, Wqqd, s_B, r_B, K_B, qdd, a, c);
+    /* the rotation: A = W, dA/dt - G = Wdot - Wq, e = omega, G Qdot = Wq Qdot */
+    double A[3][6], F[3][6], w[3];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 6; j++) {
+            A[i][j] = ev->W[6 * i + j];
+            F[i][j] = -dW[i][j];
+        }
+        w[i] = A[i][3] * qdd[3] + A[i][4] * qdd[4] + A[i][5] * qdd[5] + Wqqd[i];
+    }
+    const double K_rot[3] = {p->Ixx + p->Jax, p->Iyy + p->Jay, p->Izz + p->Jaz};
+    add_body_term(A, F, ev->omega, w, K_rot, a, c);
+    /* V = m g z_C - B z_B: dz_P/dq_k = JB_zk + (R (W_k x r_P))_z */
+    for (int k = 0; k < 6; k++) {
+        const double Wk[3] = {ev->W[k], ev->W[6 + k], ev->W[12 + k]};
+        double WxrC[3], WxrB[3];
+        cross(Wk, r_C, WxrC);
+        cross(Wk, r_B, WxrB);
+        const double dzC = ev->JB[12 + k] + R[6] * WxrC[0] + R[7] * WxrC[1] + R[8] * WxrC[2];
+        const double dzB = ev->JB[12 + k] + R[6] * WxrB[0] + R[7] * WxrB[1] + R[8] * WxrB[2];
+        c[k] += p->m * p->g * dzC - p->Bf * dzB;
+    }
+}
+
 /* Solves the 3x3 system D x = b (D symmetric positive definite). */
 static void solve3(const double D[9], const double b[3], double x[3])
 {
@@ -308,7 +422,7 @@ void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, co
     ev->qdd[3] = (sdot[0] + sdot[1] + sdot[2]) / 3.0;
     ev->qdd[4] = tp[2];
     ev->qdd[5] = pp[2];
-    bat_kinematics(q, ev->R, ev->pB, ev->JB, ev->W, &d->inertial);
+    bat_kinematics(q, qd, ev->R, ev->pB, ev->JB, ev->W, ev->H, ev->Wdot, ev->Wq, &d->inertial);
     body_velocities(ev);
 
     const double *U = in->wind;
@@ -332,10 +446,13 @@ void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, co
     Q[0] += twist_moment;
     Q[2] += twist_moment;
 
-    double D[9], h[3], aL[3], cL[1], rhs[3], qdd_free[3];
-    bat_lagrange(q, qd, ev->qdd, U, &d->inertial, D, h, aL, cL);
-    for (int i = 0; i < 3; i++)
-        rhs[i] = Q[i] - h[i];
+    double rows_a[6][3], rows_c[6], D[9], rhs[3], qdd_free[3];
+    lagrange_rows(ev, d, U, rows_a, rows_c);
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++)
+            D[3 * i + j] = rows_a[i][j];
+        rhs[i] = Q[i] - rows_c[i];
+    }
     solve3(D, rhs, qdd_free);
     for (int i = 0; i < 3; i++) {
         xdot[i] = x[3 + i];
@@ -343,7 +460,14 @@ void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, co
         ev->qdd[i] = qdd_free[i];
     }
     /* Lagrange multiplier of L_t; dp_B/dL = (L / L_eff) e_t gives the force. */
-    const double multiplier = Q[3] - (aL[0] * qdd_free[0] + aL[1] * qdd_free[1] + aL[2] * qdd_free[2] + cL[0]);
+    const double *aL = rows_a[3];
+    const double multiplier = Q[3] - (aL[0] * qdd_free[0] + aL[1] * qdd_free[1] + aL[2] * qdd_free[2] + rows_c[3]);
+    for (int j = 0; j < 3; j++) {
+        ev->aM[j] = rows_a[4][j];
+        ev->aM[3 + j] = rows_a[5][j];
+    }
+    ev->cM[0] = rows_c[4];
+    ev->cM[1] = rows_c[5];
     const double L_eff = sqrt(q[3] * q[3] - 2.0 * d->inertial.rt2 * (1.0 - cos(q[0] + q[2])));
     ev->tension = multiplier * L_eff / q[3];
     ev->multiplier_L = multiplier;
@@ -357,11 +481,9 @@ void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, co
    M_theta dtheta' + M_phi dphi', so T_i = lambda_L / 3 + M_theta dtheta'/dl_i
    + M_phi dphi'/dl_i.  They sum to lambda_L; one of them reaching zero is a
    slack line, which the lumped tether does not stop at. */
-static void tether_tensions(BatVariables *v, const BatDerived *d, const BatEval *ev, const double U[3])
+static void tether_tensions(BatVariables *v, const BatEval *ev)
 {
-    double aM[6], cM[2];
-    bat_tether_moments(ev->q, ev->qd, ev->qdd, U, &d->inertial, aM, cM);
-    const double *a = ev->qdd;
+    const double *aM = ev->aM, *cM = ev->cM, *a = ev->qdd;
     const double M_theta = ev->Q[4] - (aM[0] * a[0] + aM[1] * a[1] + aM[2] * a[2] + cM[0]);
     const double M_phi = ev->Q[5] - (aM[3] * a[0] + aM[4] * a[1] + aM[5] * a[2] + cM[1]);
     const double dl_theta = v->l1 - 0.5 * (v->l2 + v->l3), dl_phi = v->l3 - v->l2;
@@ -413,5 +535,5 @@ void bat_outputs(BatVariables *v, const BatDerived *d, const double x[BAT_NX])
     v->power_factor = Uabs > 0.0 ? pow(V / Uabs, 3.0) : 0.0; /* eq 23 */
     v->tension = ev.tension;
     v->energy = bat_energy(ev.q, ev.qd, U, &d->inertial);
-    tether_tensions(v, d, &ev, U);
+    tether_tensions(v, &ev);
 }

@@ -30,11 +30,13 @@ void bat_inputs_of(const BatVariables *v, BatInputs *in);
 typedef struct {
     double q[6], qd[6], qdd[6];
     double R[9], pB[3], JB[18], W[18];
+    double H[18], Wdot[18], Wq[18]; /* d(JB qd)/dQ = dJB/dt, dW/dt, d(W qd)/dQ (3x6 row-major) */
     double vB[3];         /* bridle velocity JB qd, ground frame */
     double omega[3];      /* body angular velocity W qd, body frame */
     double tension;
     double multiplier_L;  /* Lagrange multiplier of L_t: the tethers' total pull, N */
     double Q[6];          /* generalized forces of the flow and the twist damping */
+    double aM[6], cM[2];  /* Lagrange rows of theta' and phi': their moments are Q_4,5 - aM.qdd_free - cM */
     double v_app_body[3]; /* apparent flow at the turbine, body frame */
 } BatEval;
 
