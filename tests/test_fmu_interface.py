@@ -60,7 +60,7 @@ def test_shared_library_has_no_dynamic_sundials_dependency(bat_fmu, tmp_path):
     assert " fmi2DoStep" in symbols
 
 
-# derive_bat.py --check derives the model with sympy again: minutes of one core, started with the session
+# derive_bat.py --check derives the model with sympy again (seconds of one core since issue 16), started with the session
 # (conftest.EARLY)
 @pytest.mark.parametrize("script", ["variables.py", pytest.param("derive_bat.py", marks=pytest.mark.slow)])
 def test_generated_sources_are_up_to_date(script, request):
