@@ -16,13 +16,27 @@ typedef struct {
     double A_body, A_H, A_V, k_induced_body;
 } BatDerived;
 
+/* The inputs that may change within a step (interpolated from their
+   derivatives): the rudder and the flow.  The winch commands are held. */
+typedef struct {
+    double rudder;
+    double wind[3];
+} BatInputs;
+
+/* The inputs of v held over the step. */
+void bat_inputs_of(const BatVariables *v, BatInputs *in);
+
 /* Everything the right-hand side produces for one state. */
 typedef struct {
     double q[6], qd[6], qdd[6];
     double R[9], pB[3], JB[18], W[18];
+    double H[18], Wdot[18], Wq[18]; /* d(JB qd)/dQ = dJB/dt, dW/dt, d(W qd)/dQ (3x6 row-major) */
+    double vB[3];         /* bridle velocity JB qd, ground frame */
+    double omega[3];      /* body angular velocity W qd, body frame */
     double tension;
     double multiplier_L;  /* Lagrange multiplier of L_t: the tethers' total pull, N */
     double Q[6];          /* generalized forces of the flow and the twist damping */
+    double aM[6], cM[2];  /* Lagrange rows of theta' and phi': their moments are Q_4,5 - aM.qdd_free - cM */
     double v_app_body[3]; /* apparent flow at the turbine, body frame */
 } BatEval;
 
@@ -36,8 +50,9 @@ void bat_derive(const BatVariables *v, BatDerived *d);
 /* Initial state from the initial-condition parameters; 0 on success. */
 int bat_initial_state(const BatVariables *v, double x[BAT_NX], char *msg, size_t msglen);
 
-/* State derivative; ev (optional) receives the intermediate quantities. */
-void bat_rhs(const BatVariables *v, const BatDerived *d, const double x[BAT_NX],
+/* State derivative with the parameters and winch commands of v and the
+   rudder and flow of in; ev (optional) receives the intermediate quantities. */
+void bat_rhs(const BatVariables *v, const BatInputs *in, const BatDerived *d, const double x[BAT_NX],
              double xdot[BAT_NX], BatEval *ev);
 
 /* Tether lengths and speeds (x[6..11]) dt after x0 with the commands of v
