@@ -87,7 +87,7 @@ def replay_outer(run: StudyRun) -> list[OuterIteration]:
         raise ReplayError("no outer loop to replay (the scenario did not load)")
     space = scenario.design
     strategy = outer_strategy(scenario)
-    strategy.fit_memo = run.store.fit_memo(keep=False)  # the study's fits, recalled; a reader writes nothing
+    strategy.fit_memo = dict(run.fits)  # the study's fits, recalled; a reader keeps what it fits to itself
     candidates = strategy.candidates
     k_conf = float(strategy.settings.get("k_conf", strategy.settings.get("z_threshold", 1.96)))
     out = []

@@ -139,6 +139,8 @@ class StudyRun:
     episodes : list of EpisodeRecord
     batches : dict
         iteration (0-based) -> proposed SI points.
+    fits : dict
+        The outer loop's memo of hyperparameter fits (codesign.outer.fitmemo).
     scenario : Scenario or None
         The scenario as run (None when it no longer loads: ``scenario_error``).
     fmu_path : pathlib.Path or None
@@ -149,7 +151,7 @@ class StudyRun:
     notes : list of str
         What of the run cannot be used and why, for the report.
 
-    ``meta``, ``rows``, ``episodes`` and ``batches`` are as read when loaded.
+    ``meta``, ``rows``, ``episodes``, ``batches`` and ``fits`` are as read when loaded.
     """
 
     run_dir: pathlib.Path
@@ -159,6 +161,7 @@ class StudyRun:
     rows: list
     episodes: list
     batches: dict
+    fits: dict = field(default_factory=dict)
     scenario: Scenario | None = None
     fmu_path: pathlib.Path | None = None
     scenario_error: Exception | None = None
@@ -216,7 +219,7 @@ def load_run(run_dir, exclusive=False) -> StudyRun:
             points = store.batch(it)
             if points is not None:
                 batches[it] = points
-        run = StudyRun(run_dir, store, meta, result, rows, store.episodes(), batches)
+        run = StudyRun(run_dir, store, meta, result, rows, store.episodes(), batches, store.fits())
         _scenario_as_run(run)
     except BaseException:
         store.close()

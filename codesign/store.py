@@ -284,11 +284,14 @@ class Store:
         with self._db:
             self._db.execute("INSERT OR REPLACE INTO fits VALUES (?, ?)", (key, json.dumps(list(value))))
 
-    def fit_memo(self, keep=True) -> "FitMemo":
+    def fits(self) -> dict:
+        """Every stored fit: key -> the optimiser's result."""
+        return {key: json.loads(value) for key, value in self._db.execute("SELECT key, value FROM fits")}
+
+    def fit_memo(self) -> "FitMemo":
         """The outer strategy's memo of hyperparameter fits (codesign.outer.fitmemo), kept here: a
-        replay of the study (ask, tell, resume, the report's figures) recalls them instead of fitting
-        again.  ``keep=False`` for a reader beside the study's writer: it recalls, and keeps nothing."""
-        return FitMemo(self, keep)
+        replay of the study (ask, tell, resume) recalls them instead of fitting again."""
+        return FitMemo(self)
 
     def totals(self) -> dict:
         """Episode counts and simulated/wall seconds over the whole store."""
@@ -304,17 +307,15 @@ class Store:
 class FitMemo:
     """The mapping codesign.outer.fitmemo reads and writes, over the store's fits table."""
 
-    def __init__(self, store: Store, keep=True):
+    def __init__(self, store: Store):
         self.store = store
-        self.keep = keep
 
     def get(self, key, default=None):
         value = self.store.fit(key)
         return default if value is None else value
 
     def __setitem__(self, key, value):
-        if self.keep:
-            self.store.save_fit(key, value)
+        self.store.save_fit(key, value)
 
 
 def _identity(path):

@@ -21,6 +21,7 @@ for _name, _value in BLAS_ENV.items():
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 sys.dont_write_bytecode = False
 
+import forkrun  # noqa: E402
 from codesign.fmubuild import build_fmu  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
@@ -28,10 +29,10 @@ QUICK = REPO / "scenarios" / "quick.toml"
 VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
 
 
-def run_cli(*args, timeout=900, cwd=REPO):
-    """``python -m codesign.cli ARGS`` (run from the repository), its output captured."""
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+def run_cli(*args, timeout=900, cwd=REPO, env=None):
+    """``codesign ARGS`` (``python -m codesign.cli``, run from the repository unless ``cwd`` says otherwise,
+    forked from tests/forkrun.py's server), its output captured: a subprocess.CompletedProcess."""
+    return forkrun.run(args, cwd=os.getcwd() if cwd is None else cwd, env=env, timeout=timeout)
 
 
 class StudyRun(NamedTuple):
@@ -112,6 +113,7 @@ def pytest_collection_finish(session):
 
 
 def pytest_sessionfinish(session):
+    forkrun.ForkServer.stop()
     for proc, out in _STARTED.values():
         if proc.poll() is None:
             proc.kill()

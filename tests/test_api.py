@@ -15,7 +15,7 @@ import codesign
 from codesign import (CodesignError, Episode, Run, ScenarioError, StoreError, StudyError, load_scenario, open_run,
                       resume_study, run_episode, run_study)
 
-from conftest import REPO
+from conftest import REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -63,8 +63,7 @@ def integral_x2(c, m=1.0, k=4.0, x0=1.0):
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, cwd=cwd)
+    return run_cli(*args, timeout=600, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ import codesign
 from codesign import TellError
 from codesign.scenario import load_scenario
 
-from conftest import REPO
+from conftest import REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
@@ -35,8 +35,7 @@ VOLATILE = ("wall_seconds", "wall_seconds_this_run", "finished", "episode_wall_s
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=900, cwd=cwd)
+    return run_cli(*args, timeout=900, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

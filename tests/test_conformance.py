@@ -1,7 +1,8 @@
 """The conformance suite of issue 13 (item 8): every command of the command
 line (inspect, episode, sweep, adapt, run, resume, export in all six
 formats, report) on each shape vendor FMUs come in, end to end, each as a
-subprocess of ``python -m codesign.cli``.
+process of its own (``python -m codesign.cli``, forked from
+tests/forkrun.py's server).
 
 The shapes are the test suite's own FMUs (tests/fmus/build.py, hand-written
 C): no inputs through co-simulation and through model exchange (decay, a
@@ -21,7 +22,6 @@ and the report), and each test reads its command's outcome.
 import dataclasses
 import json
 import os
-import subprocess
 import sys
 import time
 import tomllib
@@ -29,6 +29,7 @@ import zipfile
 
 import pytest
 
+import forkrun
 from conftest import REPO
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
@@ -317,10 +318,8 @@ def run_jobs(jobs, folder, limit):
             if len(running) >= limit:
                 break
             argv, _ = waiting.pop(key)
-            out, err = (open(folder / f"{'-'.join(key)}.{s}", "w+") for s in ("out", "err"))
-            proc = subprocess.Popen([sys.executable, "-m", "codesign.cli", *map(str, argv)], cwd=REPO,
-                                    stdout=out, stderr=err, text=True)
-            running[key] = (proc, out, err, time.monotonic(), argv)
+            out, err = (folder / f"{'-'.join(key)}.{s}" for s in ("out", "err"))
+            running[key] = (forkrun.start(argv, out, err), out, err, time.monotonic(), argv)
         time.sleep(0.05)
         for key, (proc, out, err, started, argv) in list(running.items()):
             if proc.poll() is None and not late:
@@ -329,13 +328,9 @@ def run_jobs(jobs, folder, limit):
             if timed_out:
                 proc.kill()
                 proc.wait()
-            out.seek(0)
-            err.seek(0)
-            done[key] = Outcome(argv, None if timed_out else proc.returncode, out.read(),
-                                err.read() + (f"\nkilled after the suite's {TIMEOUT} s" if timed_out else ""),
+            done[key] = Outcome(argv, None if timed_out else proc.returncode, out.read_text(),
+                                err.read_text() + (f"\nkilled after the suite's {TIMEOUT} s" if timed_out else ""),
                                 time.monotonic() - started)
-            out.close()
-            err.close()
             del running[key]
     return done
 

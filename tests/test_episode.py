@@ -3,13 +3,12 @@ and sweep commands."""
 import json
 import math
 import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from codesign.episode import run_episode_on
+from conftest import run_cli
 from codesign.scenario import ScenarioError, load_scenario
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
@@ -50,9 +49,8 @@ def test_an_unstable_corner_is_a_reported_failure_not_a_crash_or_nan(tmp_path):
     result, _ = episode(SCENARIOS / "squarewave.toml", *corner)
     assert result.status == "failed" and result.J is None and result.means.get("power_factor_mean") is None
     assert "twist" in result.reason and 0 < result.failure_time < 90
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", str(SCENARIOS / "squarewave.toml"),
-                           *sum((["--set", c] for c in corner), []), "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = run_cli("episode", str(SCENARIOS / "squarewave.toml"),
+                   *sum((["--set", c] for c in corner), []), "--out", str(tmp_path))
     assert proc.returncode == 1
     assert len(proc.stderr.strip().splitlines()) == 1 and "twist" in proc.stderr and "Traceback" not in proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())  # strict JSON: no NaN
@@ -92,9 +90,8 @@ def test_mirrored_square_waves_give_mirrored_lateral_motion():
 
 def test_episode_command_writes_trace_and_summary(tmp_path):
     """A short episode as asked for (`--duration 20`: the default window scales to it), its trace and summary."""
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", "--mode", "crosswind",
-                           "--set", "Theta_lim=12", "--duration", "20", "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = run_cli("episode", "--mode", "crosswind",
+                   "--set", "Theta_lim=12", "--duration", "20", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in ("status", "J", "power_factor_mean", "simulated_seconds", "wall_seconds"):
@@ -113,8 +110,7 @@ def test_episode_command_writes_trace_and_summary(tmp_path):
     (["--set", "theta_sp=abc"], "'abc' is not a number"),
 ])
 def test_episode_command_names_bad_input_in_one_line(tmp_path, args, message):
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "episode", *args, "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = run_cli("episode", *args, "--out", str(tmp_path))
     assert proc.returncode == 1 and message in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
@@ -151,9 +147,8 @@ def test_bundled_scenarios_load_and_convert_degrees_once():
 
 @pytest.mark.slow
 def test_sweep_command_tabulates_a_grid(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "sweep", str(SCENARIOS / "stationary.toml"), "-q",
-                           "--grid", "theta_sp=6,12", "--duration", "40", "--workers", "1", "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = run_cli("sweep", str(SCENARIOS / "stationary.toml"), "-q",
+                   "--grid", "theta_sp=6,12", "--duration", "40", "--workers", "1", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     rows = (tmp_path / "sweep.csv").read_text().splitlines()
     assert rows[0].startswith("theta_sp,status,J") and len(rows) == 3
@@ -188,9 +183,8 @@ def test_rgp_adaptation_from_two_starts_converges_near_the_brute_force_best(tmp_
     to 5 % (eq 84), then evaluates J there; from 18 deg it finds the same
     optimum to 10 % of the range; the table lists both starts."""
     scenario = SCENARIOS / "adapt_stationary.toml"
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "adapt", str(scenario),
-                           "--start", "theta_sp=2", "--start", "theta_sp=18", "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = run_cli("adapt", str(scenario),
+                   "--start", "theta_sp=2", "--start", "theta_sp=18", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| 2 ") or line.startswith("| 18 ")]
     assert len(rows) == 2

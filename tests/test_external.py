@@ -192,6 +192,30 @@ def test_the_python_api_mirrors_the_command_line(scenario_file, cli_study, tmp_p
     assert study.result["table16"] == cli_result["table16"]
 
 
+def test_a_replay_of_the_stored_study_recalls_its_fits_and_optimises_nothing(cli_study, monkeypatch):
+    """Every ask and tell replays the study from its store, as the report's figures do: the fits
+    (the response surface's and, after the failed row, the feasibility classifier's) are recalled."""
+    import codesign.outer.feasibility
+    import codesign.outer.gp
+    from codesign.replay import replay_outer
+
+    run_dir, result, _ = cli_study
+
+    def no_optimiser(*args, **kwargs):
+        raise AssertionError("a replayed fit ran the optimiser")
+
+    with load_run(run_dir) as run:
+        kinds = {len(value) for value in run.fits.values()}
+        assert len(run.fits) >= 2 * len(run.rows) and len(kinds) == 2  # a GP's and a classifier's per update
+        monkeypatch.setattr(codesign.outer.gp, "minimize", no_optimiser)
+        monkeypatch.setattr(codesign.outer.feasibility, "minimize", no_optimiser)
+        replayed = replay_outer(run)
+    assert [it.best.tolist() for it in replayed] == [
+        [row["best_design"][n] * u[1] for n, u in zip(run.scenario.design.names, run.scenario.design.units)]
+        for row in run.rows]
+    assert not [note for note in run.notes if "replayed outer loop" in note]
+
+
 def test_a_partly_told_batch_is_asked_again_for_the_rest_from_a_new_process(scenario_file, tmp_path):
     """What was told is in the store: a new AskTellStudy (another process after a kill) asks only the rest."""
     study = codesign.ask_tell(scenario_file, tmp_path / "run")

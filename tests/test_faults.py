@@ -21,7 +21,7 @@ from codesign.scenario import load_scenario
 from codesign.store import LOCK_NAME, STORE_NAME, Store, StoreError
 from codesign.study import CRASH_ATTEMPTS, resume_study, run_study, start_study
 
-from conftest import REPO
+from conftest import REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -72,8 +72,7 @@ def uninterrupted(scenario_path, tmp_path_factory):
 
 
 def cli(*args, cwd=None, timeout=600, env=None):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd, env=env)
+    return run_cli(*args, timeout=timeout, cwd=cwd, env=env)
 
 
 class FlakyExecutor(SerialExecutor):

@@ -2,7 +2,6 @@
 generic scenario whose [control] has no loops, units of signals without
 one, arrays typed as nested lists, and the commands on such a scenario."""
 import json
-import subprocess
 import sys
 
 import numpy as np
@@ -13,7 +12,7 @@ from codesign.specs import ControlSpec, LoopSpec
 from codesign.study import worse_than_observed
 from codesign.units import parse_unit, typed_unit, unit_product, unit_ratio
 
-from conftest import REPO
+from conftest import REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -67,8 +66,7 @@ def integral_x2(c, m=1.0, k=4.0, x0=1.0):
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, cwd=cwd)
+    return run_cli(*args, timeout=600, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

@@ -23,6 +23,8 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import run_cli
+
 REPO = pathlib.Path(__file__).resolve().parent.parent
 QUICK = REPO / "scenarios" / "quick.toml"
 VENDOR = REPO / "scenarios" / "vendor_oscillator.toml"
@@ -54,8 +56,7 @@ def run_dir(quick_study):
 @pytest.fixture(scope="module")
 def report(run_dir):
     """`codesign report RUN_DIR`: (path, stdout, stderr)."""
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "report", str(run_dir)], capture_output=True,
-                          text=True, timeout=600)
+    proc = run_cli("report", str(run_dir), timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return run_dir / "report.html", proc.stdout, proc.stderr
 
@@ -319,8 +320,7 @@ def test_report_of_an_unfinished_study_without_reruns(run_dir, tmp_path, monkeyp
 
 
 def test_report_of_a_directory_without_a_study(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "report", str(tmp_path)], capture_output=True,
-                          text=True, timeout=60)
+    proc = run_cli("report", str(tmp_path), timeout=60)
     assert proc.returncode == 1 and "no study here" in proc.stderr
 
 
@@ -351,9 +351,8 @@ def vendor_report(tmp_path_factory):
     scenario = folder / "oscillator.toml"
     scenario.write_text(text)
     out = folder / "run"
-    proc = subprocess.run([sys.executable, "-m", "codesign.cli", "run", str(scenario), "--fmu",
-                           str(build("oscillator")), "--out", str(out), "--workers", "1"],
-                          capture_output=True, text=True, timeout=600)
+    proc = run_cli("run", str(scenario), "--fmu",
+                   str(build("oscillator")), "--out", str(out), "--workers", "1", timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out, write_report(out).read_text()
 

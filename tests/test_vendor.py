@@ -7,7 +7,6 @@ before anything runs, --fmu, and an oscillator co-designed end to end."""
 import json
 import math
 import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -19,7 +18,7 @@ from codesign.generic import GenericController
 from codesign.specs import ControlSpec, LoopSpec
 from codesign.scenario import ScenarioError, load_scenario
 
-from conftest import ARRAY_SCENARIO, REPO
+from conftest import ARRAY_SCENARIO, REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests" / "fmus"))
 from build import build  # noqa: E402
@@ -63,9 +62,6 @@ def write(tmp_path, text, name="s.toml"):
     return path
 
 
-def run_cli(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "codesign.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
 
 
 # -- the plant: model exchange, events, arrays, units ---------------------------------------------
