@@ -224,12 +224,19 @@ class Adaptation:
         self.converged = False
         self.p = _set_adapted(controller, self.names, list(spec.initial))
         self.adapter.reset(list(spec.initial))
+        self.warmup = spec.warmup
+        # a grid law's own list of floats (the same object while the point stands still), unless the
+        # adapter is wrapped: a wrapper watches propose()
+        values = getattr(self.adapter, "propose_values", None) if wrap_adapter is None else None
+        self._proposed = values if values is not None else (lambda t: self.adapter.propose(t).tolist())
 
     def adapting(self, t) -> bool:
-        return self.t_c is None and t >= self.spec.warmup
+        return self.t_c is None and t >= self.warmup
 
     def propose(self, t):
-        self.p = _set_adapted(self.controller, self.names, self.adapter.propose(t).tolist())
+        values = self._proposed(t)
+        if values is not self.p:  # the controller holds self.p already
+            self.p = _set_adapted(self.controller, self.names, values)
         return self.p
 
     def observe(self, t_end, y, j_inst):

@@ -208,8 +208,11 @@ class ParameterSpace:
         """to_unit of one point of d finite floats clipped onto the bounds, as a
         tuple of floats: to_unit(check_point(p, clip=True)) without the checks,
         for values known to be valid (those an adapter commanded itself)."""
-        return tuple(((float(np.log(min(max(x, lo), hi))) if on_log else min(max(x, lo), hi)) - origin) / span
-                     for (on_log, lo, hi, origin, span), x in zip(self._axes, p))
+        unit = []
+        for (on_log, lo, hi, origin, span), x in zip(self._axes, p):
+            x = lo if x < lo else (hi if x > hi else x)  # min(max(x, lo), hi)
+            unit.append(((float(np.log(x)) if on_log else x) - origin) / span)
+        return tuple(unit)
 
     def check_point(self, p, label: str = "p0", clip: bool = False) -> np.ndarray:
         """A copy of p as a finite float array of shape (d,) inside the bounds,
@@ -364,7 +367,8 @@ class GridAdapter(AdapterBase):
         """(t, J, u, h) of an observation: u the scaled p_c (a tuple of
         floats), h the time since the previous one; None once converged (the
         model is frozen)."""
-        self._require_reset()
+        if self.mask is None:
+            self._require_reset()
         t, J = check_observation(t, J_inst, self.t_last)
         if self.converged:
             return None
@@ -373,12 +377,14 @@ class GridAdapter(AdapterBase):
     def _observed_unit(self, p_c) -> tuple:
         """p_c (SI) of an observation, clipped onto the bounds and scaled.  A
         p_c equal to the point this adapter commanded (what an episode hands
-        back) needs no checks again; any other is checked as it comes."""
+        back, often the very list propose_values gave) needs no checks
+        again; any other is checked as it comes."""
         p = self._p
-        if type(p_c) is list and p_c == p:
-            if self._observed_point is None or self._observed_point[0] is not p:
-                self._observed_point = (p, self.space.point_to_unit(p))
-            return self._observed_point[1]
+        if p_c is p or (type(p_c) is list and p_c == p):
+            seen = self._observed_point
+            if seen is None or seen[0] is not p:
+                seen = self._observed_point = (p, self.space.point_to_unit(p))
+            return seen[1]
         return tuple(self.space.to_unit(self.space.check_point(p_c, "p_c", clip=True)).tolist())
 
     @staticmethod
@@ -393,19 +399,27 @@ class GridAdapter(AdapterBase):
 
     def propose(self, t: float) -> np.ndarray:
         """The commanded parameters moved on by the law; best() once converged."""
-        self._require_reset()
+        return np.array(self.propose_values(t))
+
+    def propose_values(self, t: float) -> list:
+        """propose() as the adapter's own list of floats, for a caller that
+        steps it every sample (an episode): the same list object while the
+        commanded point stands still, a new one when it moves.  Read it,
+        hand it back to observe(); do not modify it."""
+        if self.mask is None:
+            self._require_reset()
         t = float(t)
         if self.converged:
             self.p_c = self.best()
             self.u_c = self.space.to_unit(self.p_c)
-            return self.p_c
+            return self._p
         elapsed = 0.0 if self.t_propose is None else max(t - self.t_propose, 0.0)
         self.t_propose = t
         self._move(t, elapsed)
         if self._p_from != self._u:  # p_c follows u_c, mapped again only when u_c moved
             self._p = self.space.point_from_unit(self._u)
             self._p_from = self._u
-        return np.array(self._p)
+        return self._p
 
     def best(self) -> np.ndarray:
         """Grid point of the best estimate over the reduced space, SI (p0 before any observation)."""

@@ -425,18 +425,26 @@ class RGPAdapter(GridAdapter):
         """Move the commanded parameters toward the eq-80 target at most
         max_rate x elapsed time (in floats: this runs every step)."""
         u = self._u
-        delta = None if self.target is None else [a - b for a, b in zip(self._grid_points[self.target], u)]
-        if not self.retreating(t) and (delta is None or t - self.t_select >= self.select_every - 1e-12
-                                       or not self.mask[self.target] or max(map(abs, delta)) <= 1e-12):
+        target = self.target
+        delta = None if target is None else [a - b for a, b in zip(self._grid_points[target], u)]
+        if (not (self.t_avoid is not None and t - self.t_avoid < self.guard_hold)  # not retreating()
+                and (delta is None or t - self.t_select >= self.select_every - 1e-12
+                     or not self.mask[target] or max(map(abs, delta)) <= 1e-12)):
             self._select(t)
-            delta = [a - b for a, b in zip(self._grid_points[self.target], u)]
+            if self.target != target or delta is None:
+                target = self.target
+                delta = [a - b for a, b in zip(self._grid_points[target], u)]
         dist = self._length(delta)
         step = self.max_rate * elapsed
         if dist <= step:
-            self._u = self._grid_points[self.target]
+            self._u = self._grid_points[target]
         else:
             f = step / dist
-            self._u = tuple(min(max(a + b * f, 0.0), 1.0) for a, b in zip(u, delta))
+            moved = []
+            for a, b in zip(u, delta):  # min(max(a + b f, 0), 1), without the calls
+                v = a + b * f
+                moved.append(0.0 if v < 0.0 else (1.0 if v > 1.0 else v))
+            self._u = tuple(moved)
 
     def _target_point(self):
         return None if self.target is None else self.X[self.target]

@@ -54,6 +54,29 @@ def _cholesky(K, jitter, what="K(X,X)"):
                                  f"increase jitter, or use fewer basis points or shorter length scales") from None
 
 
+#: The priors of the configurations this process used last: (basis, length scales, signal variance,
+#: jitter) -> (K(X,X) made exactly symmetric; the Cholesky factor of K(X,X) + jitter, both read-only; the
+#: jitter used).  Every adaptive episode builds a new filter over the same basis, and these cost tens of
+#: milliseconds for 625 basis vectors.
+_PRIORS = {}
+PRIORS_KEPT = 2
+
+
+def _prior(X, length_scale, signal_var, jitter):
+    key = (X.shape, X.tobytes(), tuple(length_scale.tolist()), signal_var, jitter)
+    prior = _PRIORS.get(key)
+    if prior is None:
+        K = se_kernel(X, X, length_scale=length_scale, signal_var=signal_var)
+        L, jitter_used = _cholesky(K, jitter)
+        K += K.T  # exactly symmetric prior covariance
+        K *= 0.5
+        K.flags.writeable = L.flags.writeable = False  # shared by the filters of these settings
+        while len(_PRIORS) >= PRIORS_KEPT:
+            del _PRIORS[next(iter(_PRIORS))]  # the oldest
+        prior = _PRIORS[key] = (K, L, jitter_used)
+    return prior
+
+
 class RGPCFilter:
     """Recursive GP over fixed basis vectors with colored (AR(1)) measurement noise.
 
@@ -171,16 +194,14 @@ class RGPCFilter:
         """Prior: kf.x = m, kf.P = K(X,X); forget the previous measurement."""
         s = self.s
         self.kf = None  # release the previous state before allocating the new one
-        K = se_kernel(self.X, self.X, length_scale=self.length_scale, signal_var=self.signal_var)
+        K, L, jitter_used = _prior(self.X, self.length_scale, self.signal_var, self.jitter)
         if self.L is None:  # depends on the configuration only: factorise once
-            self.L, self.jitter_used = _cholesky(K, self.jitter)
+            self.L, self.jitter_used = L, jitter_used
         from filterpy.kalman import KalmanFilter  # imported on first use: it costs seconds at start-up
 
         kf = KalmanFilter(dim_x=s, dim_z=1)
         kf.x = np.full((s, 1), self.prior_mean)
-        K += K.T  # exactly symmetric prior covariance
-        K *= 0.5
-        kf.P = K
+        kf.P = K.copy()
         # static latent function (eq 69): F = I, Q = 0, as scalars that filterpy's predict() broadcasts
         # (x = 1 x, P = 1 P 1 + 0): two s x s arrays fewer
         kf.F = np.float64(1.0)  # a numpy scalar: predict() takes F.T
