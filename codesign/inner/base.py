@@ -180,6 +180,8 @@ class ParameterSpace:
         # the same constants as Python floats, per axis, for one point at a time (the adapters' per-step path)
         self._axes = tuple(zip(self.log.tolist(), lo.tolist(), hi.tolist(), self._origin.tolist(),
                                self._span.tolist()))
+        self._ahead_si = {}    # map_ahead: scaled point -> SI point
+        self._ahead_unit = {}  # map_ahead: SI point -> scaled point, as point_to_unit gives it
 
     @property
     def d(self) -> int:
@@ -201,6 +203,10 @@ class ParameterSpace:
     # (numpy's exp and log, not math's: they round differently), without the arrays those cost.
     def point_from_unit(self, u) -> list:
         """from_unit of one point given as d floats, as a list of floats."""
+        if self._ahead_si and type(u) is tuple and 0.0 not in u:  # (0.0 == -0.0: such keys are not trusted)
+            si = self._ahead_si.get(u)
+            if si is not None:
+                return list(si)
         return [float(np.exp(origin + x * span)) if on_log else origin + x * span
                 for (on_log, _, _, origin, span), x in zip(self._axes, u)]
 
@@ -208,11 +214,37 @@ class ParameterSpace:
         """to_unit of one point of d finite floats clipped onto the bounds, as a
         tuple of floats: to_unit(check_point(p, clip=True)) without the checks,
         for values known to be valid (those an adapter commanded itself)."""
+        if self._ahead_unit and 0.0 not in p:
+            unit = self._ahead_unit.get(tuple(p))
+            if unit is not None:
+                return unit
         unit = []
         for (on_log, lo, hi, origin, span), x in zip(self._axes, p):
             x = lo if x < lo else (hi if x > hi else x)  # min(max(x, lo), hi)
             unit.append(((float(np.log(x)) if on_log else x) - origin) / span)
         return tuple(unit)
+
+    def map_ahead(self, units) -> None:
+        """Maps the scaled points (tuples of d floats) an adapter is about to
+        command, with one numpy exp and one numpy log per logarithmic axis
+        for them all, so that point_from_unit and point_to_unit of those
+        points (the last run given) look the values up.  The same values,
+        element by element, as one point at a time; but a numpy
+        transcendental on this machine's wide vector units, called every
+        step between the plant's steps, slowed the plant's step by a
+        quarter (bench/bench_study_episode.py), and a run of points pays it
+        once."""
+        si_axes, unit_axes = [], []
+        for i, (on_log, lo, hi, origin, span) in enumerate(self._axes):
+            v = [origin + u[i] * span for u in units]
+            si = np.exp(np.array(v)).tolist() if on_log else v
+            clipped = [lo if x < lo else (hi if x > hi else x) for x in si]
+            logged = np.log(np.array(clipped)).tolist() if on_log else clipped
+            si_axes.append(si)
+            unit_axes.append([(x - origin) / span for x in logged])
+        si_points = list(zip(*si_axes))
+        self._ahead_si = dict(zip(units, si_points))
+        self._ahead_unit = dict(zip(si_points, zip(*unit_axes)))
 
     def check_point(self, p, label: str = "p0", clip: bool = False) -> np.ndarray:
         """A copy of p as a finite float array of shape (d,) inside the bounds,

@@ -50,6 +50,9 @@ __all__ = ["RGPAdapter", "optimum_moments_mc", "optimum_moments_independent", "f
 
 log = logging.getLogger(__name__)
 
+#: The most moves RGPAdapter plans ahead (the plan also ends where an eq-80 selection is due)
+PLAN_STEPS = 200
+
 
 # -- eqs 87-90 -------------------------------------------------------------
 
@@ -393,6 +396,8 @@ class RGPAdapter(GridAdapter):
         self.n_observations = 0  # observations the filter has seen (blocks, with average_window)
         self._moments = None
         self._rng = np.random.default_rng(self.seed)
+        self._moves = {}  # (u_c, target, step) -> the u_c it moves to: the run of moves planned ahead
+        self._t_moved = None  # the time of the last move
 
     def surface(self) -> np.ndarray:
         """Posterior mean of J at the basis vectors, shape (s,) (as ``mean``)."""
@@ -434,17 +439,56 @@ class RGPAdapter(GridAdapter):
             if self.target != target or delta is None:
                 target = self.target
                 delta = [a - b for a, b in zip(self._grid_points[target], u)]
-        dist = self._length(delta)
         step = self.max_rate * elapsed
+        moved = self._moves.get((u, target, step)) if 0.0 not in u else None
+        if moved is None:
+            moved = self._step_toward(u, target, delta, step)
+            self._plan(t, moved, target)
+        self._u = moved
+        self._t_moved = t
+
+    def _step_toward(self, u, target, delta, step) -> tuple:
+        """u moved by step toward the grid point target (delta = target - u), clipped onto the unit cube."""
+        dist = self._length(delta)
         if dist <= step:
-            self._u = self._grid_points[target]
-        else:
-            f = step / dist
-            moved = []
-            for a, b in zip(u, delta):  # min(max(a + b f, 0), 1), without the calls
-                v = a + b * f
-                moved.append(0.0 if v < 0.0 else (1.0 if v > 1.0 else v))
-            self._u = tuple(moved)
+            return self._grid_points[target]
+        f = step / dist
+        moved = []
+        for a, b in zip(u, delta):  # min(max(a + b f, 0), 1), without the calls
+            v = a + b * f
+            moved.append(0.0 if v < 0.0 else (1.0 if v > 1.0 else v))
+        return tuple(moved)
+
+    def _plan(self, t, u, target) -> None:
+        """The moves of the next steps, while no eq-80 selection is due, for a
+        caller stepping on the clock k dt (an episode); their points are
+        mapped to SI and back in one go (ParameterSpace.map_ahead).  Each
+        move is a function of (u_c, target, step) alone, looked up by them:
+        the commanded path is the same whether or not it was planned."""
+        dt = self.dt
+        k = round(t / dt)
+        if not (k * dt == t and self._t_moved == (k - 1) * dt):  # not stepping on the clock k dt: no plan
+            self._moves = {}
+            return
+        goal = self._grid_points[target]
+        moves, points = {}, [u]
+        t_prev = t
+        for j in range(1, PLAN_STEPS + 1):
+            t_next = (k + j) * dt
+            delta = [a - b for a, b in zip(goal, u)]
+            if (not (self.t_avoid is not None and t_next - self.t_avoid < self.guard_hold)
+                    and (t_next - self.t_select >= self.select_every - 1e-12 or not self.mask[target]
+                         or max(map(abs, delta)) <= 1e-12)):
+                break  # a selection is due then: the target may change
+            step = self.max_rate * max(t_next - t_prev, 0.0)
+            moved = self._step_toward(u, target, delta, step)
+            if 0.0 not in u:
+                moves[(u, target, step)] = moved
+            points.append(moved)
+            u, t_prev = moved, t_next
+        self._moves = moves
+        if moves or u != self._u:  # (standing at the target, the point stays mapped)
+            self.space.map_ahead(points)
 
     def _target_point(self):
         return None if self.target is None else self.X[self.target]
