@@ -652,6 +652,71 @@ def test_the_per_step_floats_and_the_remembered_target_give_the_array_methods_va
     assert np.array_equal(mean, checked_mean) and np.array_equal(mean, always_mean)
 
 
+def test_the_moves_planned_ahead_are_the_path_stepped_one_at_a_time_bit_for_bit():
+    """An adapter on an episode's clock (t = k dt) plans its moves and maps
+    their points in runs; the path, the values handed to the controller and
+    the scaled points it observes are those of an adapter that plans
+    nothing, guards and reselections included."""
+    runs = []
+
+    class Unplanned(RGPAdapter):
+        def _plan(self, t, u, target):
+            self._moves = {}
+
+    def run(cls, propose_values):
+        ad = cls(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.025, points_per_dim=9, log_scale=["T"],
+                 length_scale=0.3, signal_var=0.02, noise_var=1e-3, average_window=0.5, max_rate=0.1,
+                 select_every=0.4, eps_R=1e-6, guard_hold=0.3)
+        ad.reset([10.0, 10.0])
+        mapped = ad.space.map_ahead
+        ad.space.map_ahead = lambda points: (runs.append(len(points)), mapped(points))
+        noise = np.random.default_rng(0).normal(0.0, 0.02, 2000)
+        proposed = []
+        for k in range(2000):
+            p = ad.propose_values(k * 0.025) if propose_values else ad.propose(k * 0.025).tolist()
+            proposed.append(list(p))
+            u = ad.space.to_unit(p)
+            if k % 150 == 149:
+                ad.avoid((k + 1) * 0.025)
+            ad.observe((k + 1) * 0.025, p, 1.0 - (u[0] - 0.8) ** 2 - (u[1] - 0.3) ** 2 + noise[k])
+        return proposed, ad.mean, ad.guard_events
+
+    planned, planned_mean, guards = run(RGPAdapter, True)
+    planned_runs = list(runs)
+    unplanned, unplanned_mean, _ = run(Unplanned, False)
+    assert guards > 5 and len({tuple(p) for p in planned}) > 100
+    assert sum(planned_runs) > 1000 and len(planned_runs) < sum(planned_runs) / 5  # runs of points, not one each
+    assert planned == unplanned and np.array_equal(planned_mean, unplanned_mean)
+
+
+def test_points_mapped_ahead_have_the_values_of_one_point_at_a_time():
+    space = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.1, log_scale=["T"]).space
+    fresh = RGPAdapter(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.1, log_scale=["T"]).space
+    U = [tuple(u) for u in np.random.default_rng(4).random((5000, 2)).tolist()]
+    space.map_ahead(U)
+    si = [space.point_from_unit(u) for u in U]
+    assert si == [fresh.point_from_unit(u) for u in U] == space.from_unit(np.array(U)).tolist()
+    assert [space.point_to_unit(p) for p in si] == [fresh.point_to_unit(p) for p in si]
+    assert space.point_from_unit((0.5, 0.25)) == fresh.point_from_unit((0.5, 0.25))  # not mapped: computed
+
+
+def test_filters_of_the_same_settings_share_one_prior_and_keep_their_own_posterior():
+    X = regular_grid(7, 2)
+    first = RGPCFilter(X, length_scale=0.3, signal_var=0.5, noise_var=0.01)
+    first.reset()
+    prior = first.kf.P.copy()
+    first.update([0.4, 0.6], 1.0, 0.1)
+    second = RGPCFilter(X, length_scale=0.3, signal_var=0.5, noise_var=0.01)
+    second.reset()
+    assert second.L is first.L and not second.L.flags.writeable
+    assert np.array_equal(second.kf.P, prior) and not np.array_equal(first.kf.P, prior)
+    K = se_kernel(X, X, length_scale=0.3, signal_var=0.5)
+    assert np.array_equal(second.kf.P, 0.5 * (K + K.T))
+    other = RGPCFilter(X, length_scale=0.2, signal_var=0.5, noise_var=0.01)
+    other.reset()
+    assert other.L is not first.L
+
+
 # -- log scale and guard (extensions for sharp or unsafe regions) --------------
 
 def test_log_scale_maps_a_geometric_grid_onto_the_unit_interval():
