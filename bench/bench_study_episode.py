@@ -20,7 +20,12 @@ derivatives and outputs of every plant step; then, interleaved and best of
 - ``adapter``: the episode's Adaptation (propose, guard, observe) on the
   recorded outputs and indices, no FMU; ``adapter set-up``, its
   construction (the basis, the prior covariance and its Cholesky factor);
-- ``loop (rest)``: the episode less the parts above.
+- ``loop (rest)``: the episode less the parts above: the loop itself, and
+  what the parts cost more when they alternate step by step than each on
+  its own;
+- ``FMU step, numpy exp between``: the FMU replay with one numpy exp of a
+  float between the steps (what RGP-C's per-step mapping of T_sq did before
+  it mapped its points in runs), beside ``FMU step``.
 
 Then, in fresh processes (what every spawned worker pays once): the CPU
 seconds of importing codesign.episode, of the first episode's extra imports
@@ -43,6 +48,8 @@ import time
 # as in the study's workers (codesign.executors.BLAS_ENV), set before numpy loads: one BLAS thread
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
+
+import numpy as np  # noqa: E402
 
 from codesign.cases import case_of
 from codesign.episode import Adaptation, available_outputs, make_objective, run_episode
@@ -106,6 +113,22 @@ def fmu_replay(plant, config, rec):
         for u, d in zip(rec.inputs, rec.derivatives):
             setter(d)
             y = step(dt, u)
+    return y.tolist()
+
+
+def fmu_replay_numpy_exp(plant, config, rec):
+    """fmu_replay with one numpy exp of a float after every step."""
+    parts = case_of(config.control).loop(plant, config)
+    setter = plant.input_derivatives(parts.smooth_inputs, 2) if rec.derivatives else None
+    dt, step, exp = config.dt, plant.step, np.exp
+    plant.reset(config.plant)
+    y = None
+    x = 0.3
+    for u, d in zip(rec.inputs, rec.derivatives or [None] * len(rec.inputs)):
+        if setter is not None:
+            setter(d)
+        y = step(dt, u)
+        x = 0.3 + 1e-3 * float(exp(x))
     return y.tolist()
 
 
@@ -225,6 +248,9 @@ def main(argv=None):
             seconds, y_end = cpu(lambda: fmu_replay(plant, config, recorded))
             same &= y_end == recorded.outputs[-1]
             keep((kind, "FMU step"), seconds)
+            seconds, y_end = cpu(lambda: fmu_replay_numpy_exp(plant, config, recorded))
+            same &= y_end == recorded.outputs[-1]
+            keep((kind, "FMU step, numpy exp between"), seconds)
             seconds, _ = cpu(lambda: control_replay(plant, config, recorded))
             keep((kind, "controller + flow + index"), seconds)
             if config.adapter is not None:
@@ -241,7 +267,7 @@ def main(argv=None):
     for kind in episodes:
         known = sum(best.get((kind, p), 0.0) for p in parts[1:])
         best[(kind, "loop (rest)")] = best[(kind, "episode")] - known
-    for part in [*parts, "loop (rest)"]:
+    for part in [*parts, "loop (rest)", "FMU step, numpy exp between"]:
         us = {kind: 1e6 * best.get((kind, part), 0.0) / steps[kind] for kind in episodes}
         ratio = f"{us['adaptive'] / us['fixed']:16.2f}" if us["fixed"] > 0 else f"{'':16}"
         print(f"{part:<28}{us['adaptive']:10.1f}{us['fixed']:10.1f}{ratio}")
@@ -250,8 +276,7 @@ def main(argv=None):
     print(f"episode / FMU step: adaptive {best[('adaptive', 'episode')] / best[('adaptive', 'FMU step')]:.2f}, "
           f"fixed {best[('fixed', 'episode')] / best[('fixed', 'FMU step')]:.2f}")
     print(f"a fresh process: import codesign.episode {import_s:.2f} CPU s, its first 1 s episode {first_s:.2f} "
-          f"CPU s (import python-control alone: {control_s:.2f} s) = "
-          f"{1e6 * (import_s + first_s) / steps['adaptive']:.1f} us per step of one adaptive episode")
+          f"CPU s (import python-control alone: {control_s:.2f} s), once per worker")
     print(f"replays in the episodes' final state, J and controller as recorded: {'yes' if same else 'NO'}")
     return 0 if same else 1
 
