@@ -9,7 +9,7 @@ from scipy.special import erfc
 
 from codesign.outer import (
     CandidateSet, DistanceWeightedRegression, GaussianProcess, GOptimalDoE, GPBatchBO, IterationSummary,
-    STRATEGIES, acquisition_log_values, confidence_mask, flatness_percent, g_efficiency, g_optimal_batch,
+    LatinHypercubeSearch, STRATEGIES, acquisition_log_values, confidence_mask, flatness_percent, g_efficiency, g_optimal_batch,
     lipschitz_constant, local_penalisation_batch, make_strategy, maximin_batch, negative_log_marginal_likelihood,
     penaliser, perceived_optimum,
     quadratic_regressors, z_test_mask,
@@ -617,7 +617,7 @@ def test_unknown_kind_setting_and_sense():
         make_strategy("gp_bo", bowl_space(), "min", z_threshold=2.0)
     with pytest.raises(ValueError, match="^sense"):
         make_strategy("g_optimal", bowl_space(), "minimise")
-    assert set(STRATEGIES) == {"gp_bo", "g_optimal"}
+    assert set(STRATEGIES) == {"gp_bo", "g_optimal", "lhs_search"}
     for cls in STRATEGIES.values():
         defaults = {k: v for k, (v, _) in cls.SETTINGS.items()}
         assert cls(bowl_space(), "min", **defaults).settings == {
@@ -642,3 +642,56 @@ def test_gp_batches_leave_out_designs_already_run_unless_repeats_are_asked_for(r
         strategy.update(np.random.default_rng([0, iteration, 1]))
     if repeat:
         assert repeats > 0  # allowed to, ucb goes back to the known optimum
+
+
+# ---------------------------------------------------------------------- Latin hypercube search (the baseline)
+def test_lhs_search_batches_are_latin_hypercubes_drawn_from_the_seed():
+    cs = bowl_space()
+    s = make_strategy("lhs_search", cs, "min")
+    X = s.propose(10, propose_rng(3, 0))
+    U = cs.to_unit(X)
+    for k in range(cs.d):  # one point in each of the 10 strata of every axis, anywhere inside it
+        np.testing.assert_array_equal(np.sort(np.floor(U[:, k] * 10)), np.arange(10))
+    assert not np.isin(X[:, 0], cs.axes[0]).all()  # off the grid: a continuous optimum is reachable
+    np.testing.assert_array_equal(X, s.propose(10, propose_rng(3, 0)))  # pure, the seed picks it
+    assert not np.allclose(X, s.propose(10, propose_rng(4, 0)))
+    s.tell(X, bowl(X))
+    s.update(update_rng(3, 0))
+    assert not np.allclose(s.propose(10, propose_rng(3, 1)), X)  # a new hypercube every batch
+
+
+def test_lhs_search_keeps_the_best_observed_design_and_never_reduces():
+    for sense, sign in (("min", 1.0), ("max", -1.0)):
+        cs = bowl_space()
+        s = LatinHypercubeSearch(cs, sense)
+        seen = []
+        for it in range(3):
+            X = s.propose(8, propose_rng(0, it))
+            s.exclude(X[:1])  # a failure teaches it nothing, costs it nothing
+            s.tell(X[1:], sign * bowl(X[1:]))
+            seen.append(X[1:])
+            summary = s.update(update_rng(0, it))
+        seen = np.vstack(seen)
+        best = seen[np.argmin(bowl(seen))]
+        np.testing.assert_allclose([summary.best_point["span"], summary.best_point["mass"]], best, rtol=1e-12)
+        assert summary.predicted_J == pytest.approx(sign * bowl(best[None, :])[0], rel=1e-12)
+        assert summary.reduced_percent == 0.0 and cs.mask.all() and summary.predicted_sd == 0.0
+        mean, var = s.predict(seen)  # the nearest-neighbour surface gives each design its own J
+        np.testing.assert_allclose(mean, sign * bowl(seen), rtol=1e-12)
+        assert np.all(var == 0.0)
+
+
+def test_lhs_search_on_discrete_axes_and_on_the_grid():
+    cs = CandidateSet(("span", "blades"), [0.0, 2.0], [1.0, 6.0], points_per_axis=11, values=[None, range(2, 7)])
+    X = make_strategy("lhs_search", cs, "min").propose(12, np.random.default_rng(0))
+    assert set(X[:, 1]) <= {2.0, 3.0, 4.0, 5.0, 6.0} and len(set(X[:, 1])) == 5
+    s = make_strategy("lhs_search", cs, "min", on_grid=True)
+    s.exclude(cs.points[:3])
+    X = s.propose(12, np.random.default_rng(0))
+    idx = cs.nearest(X)
+    np.testing.assert_array_equal(cs.points[idx], X)
+    assert len(set(idx)) == 12 and not s.excluded[idx].any()
+    with pytest.raises(ValueError, match="^on_grid: "):
+        make_strategy("lhs_search", cs, "min", on_grid="yes")
+    with pytest.raises(ValueError, match="no successful episodes"):
+        s.update(np.random.default_rng(0))

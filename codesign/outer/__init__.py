@@ -13,7 +13,8 @@
 - :class:`FeasibilityClassifier` -- P(a design succeeds), GP classification
   on the failed and successful episodes;
 - :class:`GPBatchBO` (section 3.2) and :class:`GOptimalDoE` (section 3.1) --
-  the two strategies as propose / tell / exclude / update objects, built by
+  the two strategies as propose / tell / exclude / update objects, and
+  :class:`LatinHypercubeSearch`, the model-free baseline, built by
   :func:`make_strategy`.
 
 See docs/outer.md.
@@ -26,7 +27,7 @@ from .feasibility import FeasibilityClassifier
 from .gdoe import (quadratic_regressors, g_criterion, g_optimal_batch, g_efficiency, DistanceWeightedRegression,
                    z_test_mask)
 from .reduction import confidence_mask, perceived_optimum, flatness_percent
-from .strategies import IterationSummary, GPBatchBO, GOptimalDoE, STRATEGIES, make_strategy
+from .strategies import IterationSummary, GPBatchBO, GOptimalDoE, LatinHypercubeSearch, STRATEGIES, make_strategy
 
 __all__ = ["CandidateSet", "default_points_per_axis",
            "GaussianProcess", "NOISE_MODES", "robust_cholesky", "negative_log_marginal_likelihood",
@@ -36,4 +37,4 @@ __all__ = ["CandidateSet", "default_points_per_axis",
            "quadratic_regressors", "g_criterion", "g_optimal_batch", "g_efficiency", "DistanceWeightedRegression",
            "z_test_mask",
            "confidence_mask", "perceived_optimum", "flatness_percent",
-           "IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy"]
+           "IterationSummary", "GPBatchBO", "GOptimalDoE", "LatinHypercubeSearch", "STRATEGIES", "make_strategy"]

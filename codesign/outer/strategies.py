@@ -1,4 +1,4 @@
-"""The two outer-loop strategies of chapter 3 as ask/tell objects.
+"""The two outer-loop strategies of chapter 3, and a model-free baseline, as ask/tell objects.
 
 - :class:`GPBatchBO` (section 3.2, Fig 11): a GP response surface (eqs 40-43,
   per-episode noise variance of eq 90), a batch by local penalisation
@@ -7,8 +7,12 @@
   quadratic model (eqs 30-31), a distance-weighted response surface fitted on
   training points with K_r tuned on validation points (eqs 32-34), reduction
   by a z-test (eq 35).
+- :class:`LatinHypercubeSearch`: no model, no reduction; every batch a
+  fresh random Latin hypercube over the whole space, the perceived optimum
+  the best design observed.  Not in the dissertation: the baseline a
+  model-based strategy has to beat (bench/bench_study.py).
 
-Both share one cycle, driven by the study::
+All share one cycle, driven by the study::
 
     X = strategy.propose(n, rng)          # pure: no state changes
     ... run the episodes ...
@@ -42,7 +46,7 @@ from .reduction import confidence_mask, flatness_percent, perceived_optimum
 from .space import CandidateSet
 from ..sense import check_sense
 
-__all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "STRATEGIES", "make_strategy", "INITIAL_DESIGNS",
+__all__ = ["IterationSummary", "GPBatchBO", "GOptimalDoE", "LatinHypercubeSearch", "STRATEGIES", "make_strategy", "INITIAL_DESIGNS",
            "LIKELY_FEASIBLE"]
 
 log = logging.getLogger(__name__)
@@ -608,8 +612,112 @@ class GOptimalDoE(_OuterStrategy):
         return mean, np.full(mean.size, self.dwr_.S ** 2)
 
 
+class LatinHypercubeSearch(_OuterStrategy):
+    """Random search by Latin hypercubes: the model-free baseline.
+
+    propose(): n points of a random Latin hypercube over the whole design
+    space (every axis cut into n equal strata, one point in each, a random
+    permutation per axis, uniform inside its cell; McKay, Beckman and
+    Conover 1979), anywhere in the box, not on the candidate grid: a
+    continuous optimum is reachable, as it is for a user's own random search.
+    A discrete axis takes the admissible candidate value nearest to its
+    coordinate.  Each batch is a new hypercube drawn from the rng, so the
+    study's seed picks every batch and nothing learnt steers them.  With
+    ``on_grid`` the batch is instead snapped onto distinct candidates not yet
+    run nor failed (:func:`maximin_latin_hypercube` with one start).
+
+    update(): no response surface and no reduction (the mask stays whole);
+    the perceived optimum is the best successful design so far, exactly
+    (not its nearest candidate), with its J as the predicted value and sd 0.
+    For the figures, :meth:`predict` gives the J of the nearest successful
+    design (a nearest-neighbour surface, variance 0): what the search knows.
+
+    Parameters
+    ----------
+    candidates : CandidateSet
+        The design space (its bounds and discrete axes; its grid only with ``on_grid``).
+    sense : {"min", "max"}
+    **settings
+        See :attr:`SETTINGS`.
+    """
+
+    SETTINGS = {
+        "on_grid": (False, "snap every batch onto distinct candidates of the grid not yet run (off: anywhere "
+                           "in the box)"),
+    }
+    _CHECKS = {"on_grid": _flag}
+
+    def __init__(self, candidates: CandidateSet, sense: str, **settings):
+        super().__init__(candidates, sense, **settings)
+        self.best_observed_ = None
+
+    def propose(self, n, rng) -> np.ndarray:
+        """A random Latin hypercube of n designs (SI); pure, only ``rng`` advances."""
+        if self.settings["on_grid"]:
+            return super().propose(n, rng)
+        n = _integer("n", n, 1)
+        cs = self.candidates
+        strata = np.stack([rng.permutation(n) for _ in range(cs.d)], axis=1)
+        U = (strata + rng.uniform(size=(n, cs.d))) / n
+        X = cs.from_unit(U)
+        for i in np.flatnonzero(cs.discrete):  # the nearest admissible value
+            axis = np.asarray(cs.axes[i], dtype=float)
+            X[:, i] = axis[np.abs(X[:, i][:, None] - axis[None, :]).argmin(axis=1)]
+        return X
+
+    def _propose_indices(self, available, n, rng):
+        pool = np.flatnonzero(~self._evaluated()[available])
+        if pool.size == 0:
+            return pool
+        return pool[maximin_latin_hypercube(self.candidates.unit[available[pool]], n, rng, starts=1)]
+
+    def _best_row(self):
+        order = self._canonical()  # ties go to the first in canonical order, whatever order they came in
+        y = self._y[order]
+        return order[int(np.argmin(y) if self.sense == "min" else np.argmax(y))]
+
+    def _nearest_observed(self, U):
+        d2 = ((U[:, None, :] - self._X[None, :, :]) ** 2).sum(-1)
+        return self._y[d2.argmin(axis=1)]
+
+    def update(self, rng) -> IterationSummary:
+        """The best design observed so far as the perceived optimum (exactly, not its nearest candidate);
+        the space is not reduced."""
+        if self._y.size == 0:
+            raise ValueError("update: no successful episodes to fit the response surface on "
+                             "(every episode so far failed, or none was told)")
+        cs = self.candidates
+        mean, _, model, _ = self._fit(rng)
+        best = self._best_row()
+        point = cs.from_unit(self._X[best:best + 1])[0]
+        summary = IterationSummary(
+            best_point=cs.as_dict(point), best_index=int(cs.nearest(point[None, :])[0]),
+            predicted_J=self.best_observed_, predicted_sd=0.0, reduced_percent=cs.reduced_percent(),
+            flatness_percent=flatness_percent(mean, cs.mask, self.sense), model=model, iteration=self.iteration,
+            n_successful=self.n_successful, n_remaining=int(cs.mask.sum()))
+        self.history.append(summary)
+        self.iteration += 1
+        log.info("outer iteration %d (Latin hypercube search): best observed %s, J = %.6g", summary.iteration,
+                 summary.best_point, summary.predicted_J)
+        return summary
+
+    def _fit(self, rng):
+        """The nearest-neighbour surface over the candidates, variance 0, and a rule that keeps the mask."""
+        self.best_observed_ = float(self._y[self._best_row()])
+        mean = self._nearest_observed(self.candidates.unit)
+        model = {"best_observed": self.best_observed_, "n_failed": self.n_failed}
+        return mean, np.zeros(mean.size), model, lambda mean, var, mask, optimum: mask
+
+    def predict(self, X):
+        """J of the nearest successful design (unit-cube distance) at SI designs X (n, d), variance 0."""
+        if self.best_observed_ is None:
+            raise RuntimeError("predict: call update() first")
+        mean = self._nearest_observed(self.candidates.to_unit(np.atleast_2d(np.asarray(X, dtype=float))))
+        return mean, np.zeros(mean.size)
+
+
 #: Strategy names accepted by :func:`make_strategy`.
-STRATEGIES = {"gp_bo": GPBatchBO, "g_optimal": GOptimalDoE}
+STRATEGIES = {"gp_bo": GPBatchBO, "g_optimal": GOptimalDoE, "lhs_search": LatinHypercubeSearch}
 
 
 def make_strategy(kind, candidates, sense, **settings):
