@@ -1,29 +1,52 @@
-"""Benchmark of the nested co-design study (issue 5), measured side by side
-in one run:
+"""Benchmark of the square-wave co-design study against its ground truth
+(issues 5 and 17), over several seeds:
 
-1. the square-wave study (scenarios/study_squarewave_gp_rgp.toml) with 1 and
-   with 2 workers: wall seconds and their ratio (the designs must agree);
-2. the simulated seconds the nested study needs before one of its episodes
-   comes within 1 % of the brute-force grid optimum, against a simultaneous
-   batch Bayesian optimisation over all four parameters
-   (scenarios/study_squarewave_simultaneous.toml) in which every evaluation
-   is a fixed-parameter episode;
-3. the acceptance of the ground truth: the study's final design against the
-   grid's best objective (within 2 %) and the simulated seconds of the study
-   against the grid's (at most one fifth), and the Table 16 comparison.
+1. per seed (the scenario's outer.seed, `codesign run --seed`), three studies
+   on the same simulated-time budget:
+   - the nested study (scenarios/study_squarewave_gp_rgp.toml: batch BO over
+     the plant, RGP-C adapting a_sq and T_sq inside every episode);
+   - the simultaneous BO (scenarios/study_squarewave_simultaneous.toml:
+     batch BO over all four parameters, every evaluation a fixed-parameter
+     episode of the study's length, 150 s);
+   - a Latin hypercube search over the same four parameters (the same
+     scenario with outer.strategy = "lhs_search": every batch a fresh random
+     Latin hypercube, the best design observed is the answer);
+   the budget is the nested study's total simulated seconds of that seed: the
+   two baselines get as many 16-episode batches as fit in it beside their
+   confirmation and Table 16 episodes (150 s each);
+2. for each study: simulated seconds until an episode is within 1 % of the
+   grid's best (whole batches up to the one holding it, and the same counting
+   its batch's episodes in slot order only up to it), the final design's gap
+   to the grid's best (its fixed-parameter J: the Table 16 "optimal system"
+   row, which for the baselines is their confirmation episode; for the nested
+   study also its adaptive confirmation), failed episodes, wall seconds;
+   median and min-max over the seeds;
+3. determinism: one seed's nested study run twice must give the same store
+   (batches, iterations, every episode's fields but its wall time), bit for bit;
+4. optionally (--scaling 1,2) the nested study of the first seed with each
+   worker count: wall seconds and their ratio (the designs must agree).
 
-The grid comes from bench/squarewave_grid.sh (cached in
-bench/ground_truth/squarewave_grid*/sweep.csv).
+The ground truth comes from bench/squarewave_grid.sh (cached sweeps in
+bench/ground_truth/*/sweep.csv): the regular grid, and a local refinement
+around its best (squarewave_grid_refined).
 
-    .venv/bin/python bench/bench_study.py [--out runs/bench_study] [--workers 1,2] [--report docs/nested_study.md]
+    .venv/bin/python bench/bench_study.py [--seeds 0,1,2,3,4] [--workers 2] [--out runs/bench_study]
+        [--repeat-seed 0] [--scaling 1,2] [--reuse] [--report docs/nested_study.md]
+
+--reuse keeps every study whose run directory already holds a result.json
+(a study is run, never resumed, by this script).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import math
 import pathlib
+import re
 import shutil
+import sqlite3
+import statistics
 import subprocess
 import sys
 import time
@@ -37,50 +60,124 @@ from codesign.study import format_result  # noqa: E402
 
 NESTED = REPO / "scenarios" / "study_squarewave_gp_rgp.toml"
 SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
-GRID = [REPO / "bench" / "ground_truth" / name / "sweep.csv" for name in ("squarewave_grid", "squarewave_grid_even")]
+GROUND_TRUTH = REPO / "bench" / "ground_truth"
+COARSE = ("squarewave_grid", "squarewave_grid_even", "squarewave_grid_x042")
+REFINED = ("squarewave_grid_refined",)
+NAMES = ("x_cm", "net_buoyancy", "a_sq", "T_sq")
+FIXED_EPISODE = 150.0  # s: the baselines' (and the grid's) episodes
+CLOSE = 0.01  # "within 1 %"
 
 
-def read_grid(paths, space):
-    """The grid's episodes inside the study's design space (typed units)."""
+# -- ground truth -------------------------------------------------------------
+
+def read_grid(sweeps, space):
+    """The episodes of the named sweeps inside the study's plant space (typed units): counts and the best."""
     bounds = {n: (lo / u[1], hi / u[1]) for n, lo, hi, u in zip(space.names, space.lower, space.upper, space.units)}
-    rows = [row for path in paths for row in csv.DictReader(open(path))
-            if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())]
+    rows = []
+    for name in sweeps:
+        path = GROUND_TRUTH / name / "sweep.csv"
+        if not path.exists():
+            raise SystemExit(f"{path}: missing; run `bash bench/squarewave_grid.sh` first")
+        rows += [row for row in csv.DictReader(open(path))
+                 if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())]
     ok = [r for r in rows if r["status"] == "ok"]
     best = max(ok, key=lambda r: float(r["J"]))
     return {"episodes": len(rows), "failed": len(rows) - len(ok), "best_J": float(best["J"]),
-            "best": {k: float(best[k]) for k in ("x_cm", "net_buoyancy", "a_sq", "T_sq")},
+            "best": {k: round(float(best[k]), 6) for k in NAMES},
             "simulated_seconds": sum(float(r["simulated_seconds"]) for r in rows)}
 
 
-def run_study(scenario, out, workers):
+# -- running the studies ------------------------------------------------------
+
+def baseline_scenario(out_dir, strategy, seed, iterations):
+    """The simultaneous scenario with ``iterations`` batches, as gp_bo (its own settings) or as lhs_search."""
+    text = SIMULTANEOUS.read_text()
+    head, outer = text[:text.index("[outer]")], text[text.index("[outer]"):]
+    outer, n = re.subn(r"(?m)^iterations = \d+", f"iterations = {iterations}", outer)
+    assert n == 1, "the simultaneous scenario's [outer] has no iterations line"
+    if strategy == "lhs_search":  # the same [outer] fields, no settings of gp_bo
+        head = head.replace('name = "squarewave-simultaneous"', 'name = "squarewave-lhs-search"')
+        outer = outer[:outer.index("[outer.settings]")] if "[outer.settings]" in outer else outer
+        outer = re.sub(r'(?m)^strategy = "gp_bo"', 'strategy = "lhs_search"', outer)
+    path = out_dir / "scenarios" / f"{strategy}_{iterations}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f"# Generated by bench/bench_study.py from {SIMULTANEOUS.relative_to(REPO)}: "
+                    f"{iterations} batches\n" + head + outer)
+    return path
+
+
+def run_study(scenario, out, workers, seed, reuse):
+    """result.json of `codesign run SCENARIO --seed SEED` in ``out`` (kept with ``reuse`` when finished)."""
+    if reuse and (out / "result.json").exists():
+        return json.loads((out / "result.json").read_text())
     if out.exists():
         shutil.rmtree(out)
-    t0 = time.perf_counter()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    started = time.strftime("%H:%M:%S")
     proc = subprocess.run([sys.executable, "-m", "codesign.cli", "run", str(scenario), "--out", str(out),
-                           "--workers", str(workers), "-q"], capture_output=True, text=True, cwd=REPO)
-    wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise SystemExit(f"{scenario.name} failed:\n{proc.stderr}")
-    return json.loads((out / "result.json").read_text()), wall
+                           "--workers", str(workers), "--seed", str(seed), "-q"], capture_output=True, text=True,
+                          cwd=REPO)
+    if proc.returncode != 0 and not (out / "result.json").exists():
+        raise SystemExit(f"{scenario.name} seed {seed} failed:\n{proc.stderr}")
+    result = json.loads((out / "result.json").read_text())
+    print(f"  {out.relative_to(out.parent.parent)}: started {started}, {result['wall_seconds']:.0f} s wall, "
+          f"{result['simulated_seconds']:.0f} s simulated, status {result['status']}", flush=True)
+    return result
 
 
-def seconds_to_reach(out, target, sense="max"):
-    """Simulated seconds until the best J so far of the outer-loop episodes
-    is within 1 % of the target: (in the order episodes finished, counting
-    whole batches up to the one that holds it, that J); None if never."""
-    def close(J):
-        return J is not None and (J >= 0.99 * target if sense == "max" else J <= 1.01 * target)
+def baseline_iterations(budget, batch=16):
+    """Batches of fixed-parameter episodes that fit in ``budget`` beside a confirmation and 4 Table 16 episodes."""
+    return max(1, round((budget - 5 * FIXED_EPISODE) / (batch * FIXED_EPISODE)))
 
-    store = Store(out)
-    by_finish = [(e.iteration, e.J, e.simulated_seconds) for e in store.episodes("batch", by_finish=True)]
-    total = 0.0
-    for iteration, J, sim in by_finish:
-        total += sim
-        if close(J):
-            batches = sum(e.simulated_seconds for e in store.episodes("batch") if e.iteration <= iteration)
-            return total, batches, J
-    return None, None, max((J for _, J, _ in by_finish if J is not None), default=None)
 
+# -- measures -----------------------------------------------------------------
+
+def time_to_close(out, target):
+    """(simulated s of whole batches up to the first holding an episode within 1 % of ``target``, the same with
+    that batch counted in slot order up to the episode, its J) or (None, None, best batch J)."""
+    episodes = Store(out).episodes("batch")  # by iteration, then slot: the same in every run of the seed
+    before, iterations = 0.0, sorted({e.iteration for e in episodes})
+    for iteration in iterations:
+        batch = [e for e in episodes if e.iteration == iteration]
+        in_slot_order = before
+        for e in batch:
+            in_slot_order += e.simulated_seconds
+            if e.J is not None and e.J >= (1.0 - CLOSE) * target:
+                return before + sum(x.simulated_seconds for x in batch), in_slot_order, e.J
+        before += sum(x.simulated_seconds for x in batch)
+    return None, None, max((e.J for e in episodes if e.J is not None), default=None)
+
+
+def measures(result, out, target):
+    whole, slot, J = time_to_close(out, target)
+    best = result.get("best", {})
+    confirm = best.get("confirm") or {}
+    return {"seed": result["seed"], "status": result["status"], "to_close": whole, "to_close_slot": slot,
+            "final_J": best.get("objective"), "confirm_J": confirm.get("J"),
+            "failed": result["episodes"]["episodes"] - result["episodes"]["ok"],
+            "episodes": result["episodes"]["episodes"], "simulated": result["simulated_seconds"],
+            "wall": result["wall_seconds"], "design": {**best.get("plant", {}), **best.get("controller", {})},
+            "iterations": len(result.get("iterations", [])), "best_batch_J": J}
+
+
+def store_fingerprint(out):
+    """Everything a study decided and measured, from its store, without wall times and clock stamps."""
+    db = sqlite3.connect(f"file:{out / 'study.sqlite'}?mode=ro", uri=True)
+    try:
+        batches = db.execute("SELECT iteration, points FROM batches ORDER BY iteration").fetchall()
+        iterations = db.execute("SELECT iteration, summary FROM iterations ORDER BY iteration").fetchall()
+        episodes = []
+        for row in db.execute("SELECT role, iteration, slot, design, status, J, optimum_variance, controller, "
+                              "convergence_time, reason, seed, simulated_seconds, summary FROM episodes "
+                              "ORDER BY role, iteration, slot"):
+            summary = {k: v for k, v in json.loads(row[-1]).items() if "wall" not in k}
+            episodes.append(row[:-1] + (json.dumps(summary, sort_keys=True),))
+    finally:
+        db.close()
+    return batches, iterations, episodes
+
+
+# -- report -------------------------------------------------------------------
 
 LINES = []
 
@@ -90,52 +187,127 @@ def say(text=""):
     LINES.append(text)
 
 
+def spread(values, fmt="{:.0f}", scale=1.0):
+    """median (min-max) of the values that exist, and how many are missing."""
+    have = [v * scale for v in values if v is not None]
+    missing = len(values) - len(have)
+    if not have:
+        return "never"
+    text = fmt.format(statistics.median(have)) + (f" ({fmt.format(min(have))}-{fmt.format(max(have))})"
+                                                   if len(have) > 1 else "")
+    if missing:
+        text += f"; {missing} of {len(values)} never" if missing else ""
+    return text
+
+
+def gap(J, best):
+    return None if J is None else 100.0 * (J / best - 1.0)
+
+
+def cell(value, fmt):
+    return "-" if value is None else fmt.format(value)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/bench_study")
-    parser.add_argument("--workers", default="1,2", help="comma-separated worker counts for the nested study")
+    parser.add_argument("--seeds", default="0,1,2,3,4")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat-seed", type=int, default=None,
+                        help="run this seed's nested study a second time and compare the stores (default: the first seed)")
+    parser.add_argument("--no-repeat", action="store_true", help="skip the determinism check")
+    parser.add_argument("--scaling", default="", help="comma-separated worker counts for a scaling run of the "
+                                                       "nested study of the first seed (e.g. 1,2)")
+    parser.add_argument("--reuse", action="store_true", help="keep finished studies already in --out")
     parser.add_argument("--report", help="also write the output to this Markdown file")
     args = parser.parse_args()
-    out = pathlib.Path(args.out)
-    grid = read_grid(GRID, load_scenario(NESTED).design)
-    say(f"grid: {grid['episodes']} episodes ({grid['failed']} failed), {grid['simulated_seconds']:.0f} s simulated; "
-          f"best J = {grid['best_J']:.4f} at {grid['best']}")
+    out = pathlib.Path(args.out).resolve()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    studies = {"nested": [], "simultaneous": [], "lhs": []}  # (result, run directory) per seed
+    for seed in seeds:
+        nested = run_study(NESTED, out / "nested" / f"seed{seed}", args.workers, seed, args.reuse)
+        studies["nested"].append((nested, out / "nested" / f"seed{seed}"))
+        n = baseline_iterations(nested["simulated_seconds"])
+        for kind, strategy in (("simultaneous", "gp_bo"), ("lhs", "lhs_search")):
+            scenario = baseline_scenario(out, strategy, seed, n)
+            directory = out / kind / f"seed{seed}"
+            studies[kind].append((run_study(scenario, directory, args.workers, seed, args.reuse), directory))
+    if not args.no_repeat:
+        seed = seeds[0] if args.repeat_seed is None else args.repeat_seed
+        again = out / "nested_repeat" / f"seed{seed}"
+        run_study(NESTED, again, args.workers, seed, args.reuse)
+        same = store_fingerprint(out / "nested" / f"seed{seed}") == store_fingerprint(again)
+    if args.scaling:
+        counts = [int(w) for w in args.scaling.split(",")]
+        scaling = {w: run_study(NESTED, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse) for w in counts}
 
-    walls, results = {}, {}
-    for workers in [int(w) for w in args.workers.split(",")]:
-        results[workers], walls[workers] = run_study(NESTED, out / f"nested_{workers}", workers)
-        r = results[workers]
-        say(f"nested study, {workers} worker(s): {walls[workers]:.0f} s wall, {r['simulated_seconds']:.0f} s "
-            f"simulated, {r['episodes']['episodes']} episodes; episodes in flight on average "
-            f"{r['episode_wall_seconds'] / r['wall_seconds']:.2f} (their summed wall over the study's; below the "
-            f"worker count when the main process or a batch's last episode holds the others up)")
-    counts = sorted(walls)
-    if len(counts) > 1:
+    space = load_scenario(NESTED).design
+    coarse, refined = read_grid(COARSE, space), read_grid(COARSE + REFINED, space)
+    target = refined["best_J"]
+    say(f"ground truth inside the study's plant space {dict(zip(space.names, zip(space.lower, space.upper)))} "
+        f"(fixed-parameter episodes, 30 s warm-up, J over 120 s):")
+    say(f"- regular grid: {coarse['episodes']} episodes ({coarse['failed']} failed), "
+        f"{coarse['simulated_seconds']:.0f} s simulated; best J = {coarse['best_J']:.4f} at {coarse['best']}")
+    say(f"- with the local refinement: {refined['episodes']} episodes ({refined['failed']} failed); best J = "
+        f"{refined['best_J']:.4f} at {refined['best']} ({100 * (refined['best_J'] / coarse['best_J'] - 1):+.2f} % "
+        f"on the regular grid's best)")
+    say(f"- judged against J* = {target:.4f}: within 1 % means J >= {(1 - CLOSE) * target:.4f}, within 2 % "
+        f"J >= {0.98 * target:.4f}")
+
+    runs = {kind: [measures(result, directory, target) for result, directory in rows]
+            for kind, rows in studies.items()}
+    labels = {"nested": "nested (GP + RGP-C)", "simultaneous": "simultaneous BO (GP, EI)",
+              "lhs": "Latin hypercube search"}
+    say(f"\n{len(seeds)} seeds ({', '.join(map(str, seeds))}), {args.workers} workers; median (min-max) over the "
+        "seeds. Time to 1 %: simulated seconds of all batches up to the first holding an episode with J within "
+        "1 % of J*; \"never\" counts the seeds that did not get there. Final gap: the final design flown at fixed "
+        "parameters (Table 16 \"optimal system\"; the baselines' confirmation) against J*.")
+    say("\n| method | simulated s (budget) | time to 1 %, whole batches | the same, slot order | final gap to J*, % "
+        "| seeds within 2 % | failed episodes | wall s |")
+    say("|---|---|---|---|---|---|---|---|")
+    for kind, rows in runs.items():
+        gaps = [gap(r["final_J"], target) for r in rows]
+        within = sum(1 for g in gaps if g is not None and g >= -200 * CLOSE)
+        say(f"| {labels[kind]} | {spread([r['simulated'] for r in rows])} | {spread([r['to_close'] for r in rows])} "
+            f"| {spread([r['to_close_slot'] for r in rows])} | {spread(gaps, '{:+.2f}')} | {within} of {len(rows)} "
+            f"| {spread([r['failed'] for r in rows])} | {spread([r['wall'] for r in rows])} |")
+
+    say("\nPer seed:")
+    say("\n| method | seed | status | batches | episodes (failed) | simulated s | time to 1 % | best batch J at "
+        "that point / at the end | final J (gap %) | adaptive confirmation J (gap %) | final design | wall s |")
+    say("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for kind, rows in runs.items():
+        for r in rows:
+            design = ", ".join(f"{k} {v:.4g}" for k, v in r["design"].items())
+            confirm = (f"{r['confirm_J']:.4f} ({gap(r['confirm_J'], target):+.2f})"
+                       if kind == "nested" and r["confirm_J"] is not None else "-")
+            final = f"{r['final_J']:.4f} ({gap(r['final_J'], target):+.2f})" if r["final_J"] is not None else "-"
+            say(f"| {labels[kind]} | {r['seed']} | {r['status']} | {r['iterations']} | {r['episodes']} "
+                f"({r['failed']}) | {r['simulated']:.0f} | {cell(r['to_close'], '{:.0f}')} | "
+                f"{cell(r['best_batch_J'], '{:.4f}')} | {final} | {confirm} | {design} | {r['wall']:.0f} |")
+
+    nested_gaps = [gap(r["final_J"], target) for r in runs["nested"]]
+    within = sum(1 for g in nested_gaps if g is not None and g >= -200 * CLOSE)
+    fewer = statistics.median([r["failed"] for r in runs["nested"]]) < statistics.median(
+        [r["failed"] for r in runs["simultaneous"]])
+    say(f"\nissue 17's criterion: the nested study within 2 % of J* in at least 4 of 5 seeds: {within} of "
+        f"{len(seeds)} ({'met' if within >= 4 and len(seeds) >= 5 else 'not met'}); fewer failed episodes than the "
+        f"simultaneous BO (medians {statistics.median([r['failed'] for r in runs['nested']]):g} and "
+        f"{statistics.median([r['failed'] for r in runs['simultaneous']]):g}): {'met' if fewer else 'not met'}")
+
+    if not args.no_repeat:
+        say(f"\ndeterminism: the nested study of seed {seed} run twice gives {'the same' if same else 'a DIFFERENT'} "
+            "store (batches, iterations, every episode but its wall time and finishing stamp), bit for bit")
+    if args.scaling:
+        for w, r in scaling.items():
+            say(f"\nnested study, seed {seeds[0]}, {w} worker(s): {r['wall_seconds']:.0f} s wall; episodes in flight "
+                f"on average {r['episode_wall_seconds'] / r['wall_seconds']:.2f}")
         a, b = counts[0], counts[-1]
-        same = results[a]["best"]["plant_si"] == results[b]["best"]["plant_si"]
-        say(f"wall time ratio {a} / {b} workers: {walls[a] / walls[b]:.2f} (same design: {same})")
-    nested_dir = out / f"nested_{counts[-1]}"
-    nested = results[counts[-1]]
-    simultaneous, wall_sim = run_study(SIMULTANEOUS, out / "simultaneous", counts[-1])
-    say(f"simultaneous BO: {wall_sim:.0f} s wall, {simultaneous['simulated_seconds']:.0f} s simulated, "
-          f"{simultaneous['episodes']['episodes']} episodes")
+        say(f"\nwall time ratio {a} / {b} workers: {scaling[a]['wall_seconds'] / scaling[b]['wall_seconds']:.2f} "
+            f"(same design: {scaling[a]['best']['plant_si'] == scaling[b]['best']['plant_si']})")
 
-    say("\n| method | simulated s to within 1 % of the grid optimum, episodes in finishing order | the same, "
-        "whole batches | best episode J |")
-    say("|---|---|---|---|")
-    for label, directory in (("nested (GP + RGP-C)", nested_dir), ("simultaneous BO", out / "simultaneous")):
-        seconds, batches, J = seconds_to_reach(directory, grid["best_J"])
-        if seconds is None:
-            say(f"| {label} | not reached | not reached | {J:.4f} |")
-        else:
-            say(f"| {label} | {seconds:.0f} | {batches:.0f} | {J:.4f} |")
-
-    final = nested["best"]["objective"]
-    say(f"\nstudy's final design: J = {final:.4f}, {100 * (final / grid['best_J'] - 1):+.2f} % against the grid's "
-          f"best {grid['best_J']:.4f} (goal: within 2 %)")
-    say(f"study's simulated seconds: {nested['simulated_seconds']:.0f} = "
-          f"{nested['simulated_seconds'] / grid['simulated_seconds']:.3f} of the grid's (goal: at most 0.2)\n")
-    say(format_result(nested))
+    say(f"\nThe nested study of seed {seeds[0]}, per iteration and its Table 16:\n")
+    say(format_result(json.loads((out / "nested" / f"seed{seeds[0]}" / "result.json").read_text())))
     if args.report:
         pathlib.Path(args.report).write_text(markdown("\n".join(LINES)))
 
@@ -155,7 +327,7 @@ def markdown(text):
     if table:
         blocks.append("\n".join(table))
     return ("# The square-wave co-design study against its ground truth\n\n"
-            "Generated by `python bench/bench_study.py --report docs/nested_study.md` (the grid:\n"
+            "Generated by `python bench/bench_study.py --report docs/nested_study.md` (the ground truth:\n"
             "`bash bench/squarewave_grid.sh`).\n\n" + "\n\n".join(blocks) + "\n")
 
 

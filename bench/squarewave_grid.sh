@@ -7,13 +7,22 @@
 # (30 s warm-up, then the power factor of eq 24 over 120 s).  Two sweeps
 # (odd and even periods) so that either can be rerun alone; results cached
 # in bench/ground_truth/.  2340 episodes, about 25 min on two cores.
+# Issue 17 widened the study's space to x_cm 0.42: a third sweep adds that
+# column (390 episodes), and a fourth refines the grid around its best
+# (see REFINE below).  Each sweep runs only when its sweep.csv is missing
+# (delete it to run it again).
 #   bash bench/squarewave_grid.sh [path/to/codesign] [workers]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 codesign=${1:-.venv/bin/codesign}
 workers=${2:-0}
 grid="--grid x_cm=0.44:0.54:6 --grid net_buoyancy=0.1:0.3:6 --grid a_sq=5:25:5"
-"$codesign" sweep scenarios/squarewave.toml -q --workers "$workers" --set duration=150 --set window_start=30 \
-    $grid --grid T_sq=3:15:7 --best-over T_sq --out bench/ground_truth/squarewave_grid
-"$codesign" sweep scenarios/squarewave.toml -q --workers "$workers" --set duration=150 --set window_start=30 \
-    $grid --grid T_sq=4:14:6 --best-over T_sq --out bench/ground_truth/squarewave_grid_even
+sweep() {  # sweep OUT GRID...: one cached sweep of fixed-parameter episodes as long as the study's
+    local out=bench/ground_truth/$1; shift
+    [ -f "$out/sweep.csv" ] && return 0
+    "$codesign" sweep scenarios/squarewave.toml -q --workers "$workers" --set duration=150 --set window_start=30 \
+        "$@" --best-over T_sq --out "$out"
+}
+sweep squarewave_grid $grid --grid T_sq=3:15:7
+sweep squarewave_grid_even $grid --grid T_sq=4:14:6
+sweep squarewave_grid_x042 --grid x_cm=0.42 --grid net_buoyancy=0.1:0.3:6 --grid a_sq=5:25:5 --grid T_sq=3:15:13
