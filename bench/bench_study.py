@@ -62,7 +62,9 @@ NESTED = REPO / "scenarios" / "study_squarewave_gp_rgp.toml"
 SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
 GROUND_TRUTH = REPO / "bench" / "ground_truth"
 COARSE = ("squarewave_grid", "squarewave_grid_even", "squarewave_grid_x042")
-REFINED = ("squarewave_grid_refined",)
+REFINED = ("squarewave_grid_refined", "squarewave_grid_refined_T5")
+#: the second reference: the best at the short periods every plant peaks at (the grid is erratic above, docs/nested_study.md)
+SHORT_PERIOD = 6.0  # s
 NAMES = ("x_cm", "net_buoyancy", "a_sq", "T_sq")
 FIXED_EPISODE = 150.0  # s: the baselines' (and the grid's) episodes
 CLOSE = 0.01  # "within 1 %"
@@ -70,8 +72,9 @@ CLOSE = 0.01  # "within 1 %"
 
 # -- ground truth -------------------------------------------------------------
 
-def read_grid(sweeps, space):
-    """The episodes of the named sweeps inside the study's plant space (typed units): counts and the best."""
+def read_grid(sweeps, space, T_max=None):
+    """The episodes of the named sweeps inside the study's plant space (typed units, T_sq <= T_max if given):
+    counts and the best."""
     bounds = {n: (lo / u[1], hi / u[1]) for n, lo, hi, u in zip(space.names, space.lower, space.upper, space.units)}
     rows = []
     for name in sweeps:
@@ -79,7 +82,8 @@ def read_grid(sweeps, space):
         if not path.exists():
             raise SystemExit(f"{path}: missing; run `bash bench/squarewave_grid.sh` first")
         rows += [row for row in csv.DictReader(open(path))
-                 if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())]
+                 if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())
+                 and (T_max is None or float(row["T_sq"]) <= T_max + 1e-9)]
     ok = [r for r in rows if r["status"] == "ok"]
     best = max(ok, key=lambda r: float(r["J"]))
     return {"episodes": len(rows), "failed": len(rows) - len(ok), "best_J": float(best["J"]),
@@ -160,12 +164,13 @@ def measures(result, out, target):
             "iterations": len(result.get("iterations", [])), "best_batch_J": J}
 
 
-def store_fingerprint(out):
-    """Everything a study decided and measured, from its store, without wall times and clock stamps."""
+def store_fingerprint(out, iterations=None):
+    """Everything a study decided and measured, from its store, without wall times and clock stamps (only the
+    batches of the first ``iterations`` outer iterations and their episodes, if given)."""
     db = sqlite3.connect(f"file:{out / 'study.sqlite'}?mode=ro", uri=True)
     try:
         batches = db.execute("SELECT iteration, points FROM batches ORDER BY iteration").fetchall()
-        iterations = db.execute("SELECT iteration, summary FROM iterations ORDER BY iteration").fetchall()
+        rows = [(i - 1, s) for i, s in db.execute("SELECT iteration, summary FROM iterations ORDER BY iteration")]
         episodes = []
         for row in db.execute("SELECT role, iteration, slot, design, status, J, optimum_variance, controller, "
                               "convergence_time, reason, seed, simulated_seconds, summary FROM episodes "
@@ -174,7 +179,11 @@ def store_fingerprint(out):
             episodes.append(row[:-1] + (json.dumps(summary, sort_keys=True),))
     finally:
         db.close()
-    return batches, iterations, episodes
+    if iterations is not None:
+        batches = [b for b in batches if b[0] < iterations]
+        rows = [r for r in rows if r[0] < iterations]
+        episodes = [e for e in episodes if e[0] == "batch" and e[1] < iterations]
+    return batches, rows, episodes
 
 
 # -- report -------------------------------------------------------------------
@@ -216,6 +225,9 @@ def main():
     parser.add_argument("--repeat-seed", type=int, default=None,
                         help="run this seed's nested study a second time and compare the stores (default: the first seed)")
     parser.add_argument("--no-repeat", action="store_true", help="skip the determinism check")
+    parser.add_argument("--repeat-dir", help="instead of a second run: compare the nested study of --repeat-seed with "
+                                             "this run directory of the same seed, over the outer iterations both "
+                                             "stored (e.g. one stopped early)")
     parser.add_argument("--scaling", default="", help="comma-separated worker counts for a scaling run of the "
                                                        "nested study of the first seed (e.g. 1,2)")
     parser.add_argument("--reuse", action="store_true", help="keep finished studies already in --out")
@@ -234,16 +246,27 @@ def main():
             studies[kind].append((run_study(scenario, directory, args.workers, seed, args.reuse), directory))
     if not args.no_repeat:
         seed = seeds[0] if args.repeat_seed is None else args.repeat_seed
-        again = out / "nested_repeat" / f"seed{seed}"
-        run_study(NESTED, again, args.workers, seed, args.reuse)
-        same = store_fingerprint(out / "nested" / f"seed{seed}") == store_fingerprint(again)
+        first = out / "nested" / f"seed{seed}"
+        if args.repeat_dir:
+            again = pathlib.Path(args.repeat_dir).resolve()
+            a, b = store_fingerprint(first), store_fingerprint(again)
+            common, rows = min(len(a[0]), len(b[0])), min(len(a[1]), len(b[1]))
+            a, b = store_fingerprint(first, common), store_fingerprint(again, common)
+            same = a[0] == b[0] and a[2] == b[2] and a[1][:rows] == b[1][:rows]
+            compared = (f"against {again.relative_to(REPO) if again.is_relative_to(REPO) else again}: the "
+                        f"{common} batches and their {len(a[2])} episodes both ran, {rows} iteration row(s)")
+        else:
+            again = out / "nested_repeat" / f"seed{seed}"
+            run_study(NESTED, again, args.workers, seed, args.reuse)
+            same, compared = store_fingerprint(first) == store_fingerprint(again), "the whole study"
     if args.scaling:
         counts = [int(w) for w in args.scaling.split(",")]
         scaling = {w: run_study(NESTED, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse) for w in counts}
 
     space = load_scenario(NESTED).design
     coarse, refined = read_grid(COARSE, space), read_grid(COARSE + REFINED, space)
-    target = refined["best_J"]
+    short = read_grid(COARSE + REFINED, space, SHORT_PERIOD)
+    target, target_short = refined["best_J"], short["best_J"]
     say(f"ground truth inside the study's plant space {dict(zip(space.names, zip(space.lower, space.upper)))} "
         f"(fixed-parameter episodes, 30 s warm-up, J over 120 s):")
     say(f"- regular grid: {coarse['episodes']} episodes ({coarse['failed']} failed), "
@@ -253,6 +276,8 @@ def main():
         f"on the regular grid's best)")
     say(f"- judged against J* = {target:.4f}: within 1 % means J >= {(1 - CLOSE) * target:.4f}, within 2 % "
         f"J >= {0.98 * target:.4f}")
+    say(f"- the best with T_sq <= {SHORT_PERIOD:g} s (the period peak every plant has): J*_short = "
+        f"{target_short:.4f} at {short['best']}; within 2 % of it: J >= {0.98 * target_short:.4f}")
 
     runs = {kind: [measures(result, directory, target) for result, directory in rows]
             for kind, rows in studies.items()}
@@ -262,15 +287,23 @@ def main():
         "seeds. Time to 1 %: simulated seconds of all batches up to the first holding an episode with J within "
         "1 % of J*; \"never\" counts the seeds that did not get there. Final gap: the final design flown at fixed "
         "parameters (Table 16 \"optimal system\"; the baselines' confirmation) against J*.")
-    say("\n| method | simulated s (budget) | time to 1 %, whole batches | the same, slot order | final gap to J*, % "
-        "| seeds within 2 % | failed episodes | wall s |")
-    say("|---|---|---|---|---|---|---|---|")
+    say("\n| method | simulated s (budget) | time to 1 % of J*, whole batches | the same, slot order | final gap to "
+        "J*, % | seeds within 2 % of J* | final gap to J*_short, % | seeds within 2 % of J*_short | failed "
+        "episodes | wall s |")
+    say("|---|---|---|---|---|---|---|---|---|---|")
     for kind, rows in runs.items():
-        gaps = [gap(r["final_J"], target) for r in rows]
-        within = sum(1 for g in gaps if g is not None and g >= -200 * CLOSE)
+        cells = []
+        for reference in (target, target_short):
+            gaps = [gap(r["final_J"], reference) for r in rows]
+            within = sum(1 for g in gaps if g is not None and g >= -200 * CLOSE)
+            cells += [spread(gaps, '{:+.2f}'), f"{within} of {len(rows)}"]
         say(f"| {labels[kind]} | {spread([r['simulated'] for r in rows])} | {spread([r['to_close'] for r in rows])} "
-            f"| {spread([r['to_close_slot'] for r in rows])} | {spread(gaps, '{:+.2f}')} | {within} of {len(rows)} "
+            f"| {spread([r['to_close_slot'] for r in rows])} | {' | '.join(cells)} "
             f"| {spread([r['failed'] for r in rows])} | {spread([r['wall'] for r in rows])} |")
+    short_close = {kind: [time_to_close(directory, target_short)[0] for _, directory in rows]
+                   for kind, rows in studies.items()}
+    say("\nsimulated s to within 1 % of J*_short, whole batches: " + "; ".join(
+        f"{labels[kind]} {spread(values)}" for kind, values in short_close.items()))
 
     say("\nPer seed:")
     say("\n| method | seed | status | batches | episodes (failed) | simulated s | time to 1 % | best batch J at "
@@ -288,16 +321,18 @@ def main():
 
     nested_gaps = [gap(r["final_J"], target) for r in runs["nested"]]
     within = sum(1 for g in nested_gaps if g is not None and g >= -200 * CLOSE)
+    within_short = sum(1 for r in runs["nested"] if r["final_J"] is not None and r["final_J"] >= 0.98 * target_short)
     fewer = statistics.median([r["failed"] for r in runs["nested"]]) < statistics.median(
         [r["failed"] for r in runs["simultaneous"]])
     say(f"\nissue 17's criterion: the nested study within 2 % of J* in at least 4 of 5 seeds: {within} of "
-        f"{len(seeds)} ({'met' if within >= 4 and len(seeds) >= 5 else 'not met'}); fewer failed episodes than the "
+        f"{len(seeds)} ({'met' if within >= 4 and len(seeds) >= 5 else 'not met'}; of J*_short: {within_short}); fewer failed episodes than the "
         f"simultaneous BO (medians {statistics.median([r['failed'] for r in runs['nested']]):g} and "
         f"{statistics.median([r['failed'] for r in runs['simultaneous']]):g}): {'met' if fewer else 'not met'}")
 
     if not args.no_repeat:
-        say(f"\ndeterminism: the nested study of seed {seed} run twice gives {'the same' if same else 'a DIFFERENT'} "
-            "store (batches, iterations, every episode but its wall time and finishing stamp), bit for bit")
+        say(f"\ndeterminism: the nested study of seed {seed} run twice ({compared}) gives "
+            f"{'the same' if same else 'a DIFFERENT'} store (batches, iteration rows, every episode but its wall time "
+            f"and finishing stamp), bit for bit")
     if args.scaling:
         for w, r in scaling.items():
             say(f"\nnested study, seed {seeds[0]}, {w} worker(s): {r['wall_seconds']:.0f} s wall; episodes in flight "

@@ -26,3 +26,14 @@ sweep() {  # sweep OUT GRID...: one cached sweep of fixed-parameter episodes as 
 sweep squarewave_grid $grid --grid T_sq=3:15:7
 sweep squarewave_grid_even $grid --grid T_sq=4:14:6
 sweep squarewave_grid_x042 --grid x_cm=0.42 --grid net_buoyancy=0.1:0.3:6 --grid a_sq=5:25:5 --grid T_sq=3:15:13
+# Local refinement (issue 17): the regular grid's best inside the widened space
+# is J = 1.684 at (x_cm 0.42, net buoyancy 0.18, a_sq 25, T_sq 11), an isolated
+# value between failures (1.441 at T_sq 10, 1.406 at 12; slack tether or yaw
+# divergence at net buoyancy 0.14 from T_sq 8); the best at the period every
+# plant peaks at is 1.621 at (0.42, 0.14, 25, 5).  Both neighbourhoods are
+# refined: 0.01 in x_cm, 0.01-0.02 in net buoyancy, 1 deg in a_sq, 0.25 s in
+# T_sq.  390 episodes.
+sweep squarewave_grid_refined --grid x_cm=0.42,0.43 --grid net_buoyancy=0.16,0.17,0.18,0.19,0.2 --grid a_sq=24,25 \
+    --grid T_sq=10:12:9
+sweep squarewave_grid_refined_T5 --grid x_cm=0.42,0.43,0.44 --grid net_buoyancy=0.1,0.12,0.14,0.16,0.18 \
+    --grid a_sq=24,25 --grid T_sq=4.25:5.75:7
