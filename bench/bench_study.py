@@ -271,13 +271,16 @@ def main():
         f"(fixed-parameter episodes, 30 s warm-up, J over 120 s):")
     say(f"- regular grid: {coarse['episodes']} episodes ({coarse['failed']} failed), "
         f"{coarse['simulated_seconds']:.0f} s simulated; best J = {coarse['best_J']:.4f} at {coarse['best']}")
-    say(f"- with the local refinement: {refined['episodes']} episodes ({refined['failed']} failed); best J = "
+    say(f"- with the local refinements: {refined['episodes']} episodes ({refined['failed']} failed); best J = "
         f"{refined['best_J']:.4f} at {refined['best']} ({100 * (refined['best_J'] / coarse['best_J'] - 1):+.2f} % "
         f"on the regular grid's best)")
     say(f"- judged against J* = {target:.4f}: within 1 % means J >= {(1 - CLOSE) * target:.4f}, within 2 % "
         f"J >= {0.98 * target:.4f}")
+    coarse_short = read_grid(COARSE, space, SHORT_PERIOD)
     say(f"- the best with T_sq <= {SHORT_PERIOD:g} s (the period peak every plant has): J*_short = "
-        f"{target_short:.4f} at {short['best']}; within 2 % of it: J >= {0.98 * target_short:.4f}")
+        f"{target_short:.4f} at {short['best']} ({100 * (target_short / coarse_short['best_J'] - 1):+.2f} % on the "
+        f"regular grid's); within 1 %: J >= {(1 - CLOSE) * target_short:.4f}, within 2 %: J >= "
+        f"{0.98 * target_short:.4f}")
 
     runs = {kind: [measures(result, directory, target) for result, directory in rows]
             for kind, rows in studies.items()}
@@ -306,8 +309,8 @@ def main():
         f"{labels[kind]} {spread(values)}" for kind, values in short_close.items()))
 
     say("\nPer seed:")
-    say("\n| method | seed | status | batches | episodes (failed) | simulated s | time to 1 % | best batch J at "
-        "that point / at the end | final J (gap %) | adaptive confirmation J (gap %) | final design | wall s |")
+    say("\n| method | seed | status | batches | episodes (failed) | simulated s | time to 1 % | J of that episode "
+        "(else the best batch J) | final J (gap %) | adaptive confirmation J (gap %) | final design | wall s |")
     say("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rows in runs.items():
         for r in rows:

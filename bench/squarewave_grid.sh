@@ -5,12 +5,12 @@
 # buoyancy: 6 x 6) and the controller (a_sq: 5 values, T_sq: every second
 # from 3 to 15 s), each as long as the study's own fixed-parameter episodes
 # (30 s warm-up, then the power factor of eq 24 over 120 s).  Two sweeps
-# (odd and even periods) so that either can be rerun alone; results cached
-# in bench/ground_truth/.  2340 episodes, about 25 min on two cores.
-# Issue 17 widened the study's space to x_cm 0.42: a third sweep adds that
-# column (390 episodes), and a fourth refines the grid around its best
-# (see REFINE below).  Each sweep runs only when its sweep.csv is missing
-# (delete it to run it again).
+# (odd and even periods) so that either can be rerun alone: 2340 episodes,
+# about 25 min on two cores.  Issue 17 widened the study's space to x_cm
+# 0.42: a third sweep adds that column (390 episodes), and two more refine
+# the grid around its two optima (390 episodes, below).  Each sweep runs
+# only when its sweep.csv is missing (delete it to run it again); results
+# cached in bench/ground_truth/.
 #   bash bench/squarewave_grid.sh [path/to/codesign] [workers]
 set -euo pipefail
 cd "$(dirname "$0")/.."
