@@ -16,6 +16,7 @@ from .expression import ExpressionError, compile_expression, parse_objective
 from .inner import STRATEGIES as INNER_STRATEGIES
 from .inner import build_adapter
 from .modeldesc import FLOAT_TYPES, INTEGER_TYPES, describe_fmu
+from .outer import STRATEGIES as OUTER_STRATEGIES
 from .outer import CandidateSet, make_strategy
 from .specs import AdapterSpec, DesignSpace, ObjectiveSpec, PlantSpec
 
@@ -101,7 +102,7 @@ class Binder:
                 self.guard(self.check_outer_settings, scenario)
         elif d.design_typed and not d.outer_given:
             self.errors.append(ScenarioError(self.source, "outer", "a [design] table needs an [outer] loop "
-                                             "(strategy = 'gp_bo' or 'g_optimal')"))
+                                             f"(strategy = {' or '.join(repr(k) for k in OUTER_STRATEGIES)})"))
     def describe(self, scenario):
         if self.draft.external:  # no FMU: the scenario's own declarations (codesign.declared)
             return describe_declared(self.source, self.draft.declared)
