@@ -473,7 +473,7 @@ def test_an_outer_table_without_a_strategy_is_one_line(scenario_path, tmp_path):
     path.write_text(scenario_path.read_text().replace('strategy = "gp_bo"\n', ""))
     proc = cli("run", path, "--out", tmp_path / "run")
     assert proc.returncode == 1 and proc.stderr.strip().splitlines() == [
-        f"codesign run: {path}: outer.strategy: missing: choose one of gp_bo, g_optimal"], proc.stderr
+        f"codesign run: {path}: outer.strategy: missing: choose one of gp_bo, g_optimal, lhs_search"], proc.stderr
 
 
 def zipped_copy(source, dest, change):
