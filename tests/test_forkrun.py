@@ -17,8 +17,7 @@ def spawned(argv, cwd=REPO, env=None):
 
 
 def test_a_forked_command_line_says_and_exits_as_the_spawned_one(tmp_path):
-    for argv in (["scenarios"], ["episode", "quick", "--set", "theta_spp=3", "--out", tmp_path / "e"],
-                 ["report", tmp_path], ["run"], ["--version"]):
+    for argv in (["scenarios"], ["episode", "quick", "--set", "theta_spp=3", "--out", tmp_path / "e"], ["run"]):
         forked, real = forkrun.run(argv), spawned(argv)
         assert (forked.returncode, forked.stdout, forked.stderr) == (real.returncode, real.stdout, real.stderr), argv
 

@@ -74,6 +74,7 @@ def live_run(scenario, break_connection_at=None, port=0):
     return session, result, said
 
 
+@pytest.mark.slow  # the live rig end to end: a BAT RGP-C episode over TCP
 def test_the_live_adapter_fed_by_the_rig_over_tcp_reproduces_the_in_process_episode(scenario, in_process):
     session, result, said = live_run(scenario)
     assert result.status == "ok" and session.done
@@ -85,6 +86,7 @@ def test_the_live_adapter_fed_by_the_rig_over_tcp_reproduces_the_in_process_epis
     assert report.adapter_report["reduced_lower"] == in_process.adapter_report["reduced_lower"]
 
 
+@pytest.mark.slow  # the live rig end to end: a BAT RGP-C episode over TCP
 def test_a_dropped_connection_resumes_where_it_stopped(scenario, in_process):
     session, result, said = live_run(scenario, break_connection_at=2000)
     assert result.reconnections == 1 and result.status == "ok"
@@ -189,6 +191,7 @@ def test_adapt_live_against_the_rig_at_20x_converges_inside_the_in_process_reduc
         assert f"theta_sp [{lo:.4g}, {hi:.4g}]" in out
 
 
+@pytest.mark.slow  # the live rig end to end: a BAT RGP-C episode over TCP
 def test_a_sample_without_its_index_gets_the_scenarios_index_of_its_outputs(scenario, in_process):
     """The rig's samples stripped of j: the adapter computes J_inst itself and reaches the same episode."""
     from codesign.live import Connection
