@@ -10,13 +10,13 @@ Three executors share one interface::
             store(index, result)         # each result as soon as it ends
 
 - :class:`SerialExecutor` runs in this process, in order (debugging).
-- :class:`LocalExecutor` keeps a pool of spawned worker processes; a worker
+- :class:`LocalExecutor` keeps a pool of worker processes; a worker
   that dies (signal, ``os._exit``, segfault, OOM kill) takes only its own
   item with it and is replaced.
 - :class:`DaskExecutor` runs on a ``distributed`` cluster: a local one
   (``"local"``) or a scheduler address.
 
-``fn`` must be an importable module-level function (workers are spawned
+``fn`` must be an importable module-level function (workers are separate
 processes that import it by name; a lambda, a closure or a function defined
 in an interactive ``__main__`` cannot be sent).  Items and results must be
 picklable.  With ``shared_file`` (a path every call needs, such as an FMU)
@@ -37,10 +37,12 @@ import multiprocessing.connection
 import os
 import pathlib
 import pickle
+import select
 import signal
 import stat
 import sys
 import tempfile
+import threading
 import time
 import traceback as _traceback
 import uuid
@@ -48,7 +50,8 @@ import weakref
 from collections import deque
 from dataclasses import dataclass
 
-__all__ = ["TaskFailure", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers"]
+__all__ = ["TaskFailure", "SerialExecutor", "LocalExecutor", "DaskExecutor", "make_executor", "default_workers",
+           "start_method"]
 
 log = logging.getLogger(__name__)
 
@@ -193,24 +196,53 @@ class SerialExecutor(_Executor):
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent_pid: int):
-    """Linux: the kernel sends SIGKILL to this process when its parent (the
-    thread that started it) dies, so a killed study leaves no workers."""
+def _die_with_owner(owner_pid: int):
+    """The worker ends when the executor's process does, however it ends, so
+    a killed study leaves no workers.  A spawned worker's parent is that
+    process: on Linux the kernel sends it SIGKILL when its parent (the thread
+    that started it) dies.  A fork server's worker is the server's child, and
+    the server outlives the executor's process while its workers hold its
+    pipe: a thread of the worker waits for the owner to exit and ends it."""
+    if os.getppid() != owner_pid:
+        threading.Thread(target=_exit_when_gone, args=(owner_pid,), name="owner-watch", daemon=True).start()
+        return
     if sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
         except (OSError, AttributeError):  # pragma: no cover - no prctl
             pass
-    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+    if os.getppid() != owner_pid:  # the parent died before prctl took effect
         os._exit(1)
 
 
-def _worker_main(conn, parent_pid: int):
+def _exit_when_gone(pid: int):
+    try:
+        handle = os.pidfd_open(pid)  # Linux 5.3: readable once the process has exited
+    except (AttributeError, OSError):
+        handle = None
+    if handle is not None:
+        select.select([handle], [], [])
+        os._exit(1)
+    while True:  # pragma: no cover - no pidfd: poll
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass
+        time.sleep(0.2)
+
+
+def _worker_main(conn, owner_pid: int, environ: dict):
     """A LocalExecutor worker: receive one pickled ``(fn, args)``, reply with
     ``("ok", result)`` or ``("error", TaskFailure)``, repeat; exit on an empty
-    message or on EOF (the parent closed the pipe or died)."""
-    _die_with_parent(parent_pid)
+    message or on EOF (the parent closed the pipe or died).  ``environ``: the
+    executor's environment when it started this worker (a fork server's
+    children would otherwise keep the environment the server started with)."""
+    _die_with_owner(owner_pid)
+    os.environ.clear()
+    os.environ.update(environ)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     while True:
         try:
@@ -247,8 +279,9 @@ def _worker_main(conn, parent_pid: int):
 
 @contextlib.contextmanager
 def _environment(values):
-    """os.environ updated with ``values`` for the duration (spawned children
-    inherit the environment at start, before they import numpy)."""
+    """os.environ updated with ``values`` for the duration (a spawned child,
+    and the fork server started with the first worker, inherit the
+    environment at start, before they import numpy)."""
     saved = {k: os.environ.get(k) for k in values}
     os.environ.update(values)
     try:
@@ -287,9 +320,21 @@ def _terminate(pool, timeout=1.0):
     pool.clear()
 
 
+def start_method() -> str:
+    """How :class:`LocalExecutor` starts its workers: ``"forkserver"`` where
+    the platform has it, else ``"spawn"``.  A fork server is a fresh,
+    single-threaded process (so forking it is safe whatever threads this
+    process runs) that imports the mapped function's module once; each
+    worker is a fork of it, where a spawned worker imports numpy, scipy and
+    fmpy again (most of a second of CPU each)."""
+    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+
+
 class LocalExecutor(_Executor):
-    """A pool of spawned worker processes (``workers``; None or 0: one per
-    core).
+    """A pool of worker processes (``workers``; None or 0: one per core),
+    forked from a fork server (:func:`start_method`; it imports the first
+    mapped function's module, and sets multiprocessing's fork-server
+    preload list to it) or spawned.
 
     ``map(fn, items, shared_file=None)`` yields ``(index, result)`` in
     completion order.  Workers live as long as the executor, so a worker's
@@ -305,9 +350,12 @@ class LocalExecutor(_Executor):
 
     Stopping early (breaking out of the loop over ``map``, an exception or
     KeyboardInterrupt in it, ``close()``) terminates the workers.  Workers
-    also die with this process: on Linux through ``PR_SET_PDEATHSIG``
-    (which fires when the *thread* that started them ends, so use an
-    executor from a long-lived thread), and everywhere on EOF of their pipe.
+    also die with this process: forked ones as soon as it exits (a thread
+    of theirs waits for it), spawned ones on Linux through
+    ``PR_SET_PDEATHSIG`` (which fires when the *thread* that started them
+    ends, so use an executor from a long-lived thread), and all on EOF of
+    their pipe.  Each worker
+    takes this process's environment as it was when the worker started.
     One map at a time per executor.
     """
 
@@ -315,7 +363,7 @@ class LocalExecutor(_Executor):
         self.workers = int(workers) if workers else default_workers()  # None or 0: one per core
         if self.workers < 1:
             raise ValueError(f"LocalExecutor needs at least 1 worker, got {workers!r}")
-        self._ctx = multiprocessing.get_context("spawn")
+        self._ctx = multiprocessing.get_context(start_method())
         self._pool: list[_Worker] = []  # live workers
         self._mapping = False
         self._closed = False
@@ -335,9 +383,12 @@ class LocalExecutor(_Executor):
         shared = _shared_path(shared_file)
         return self._map(fn, items, () if shared is None else (shared,))
 
-    def _spawn(self) -> _Worker:
+    def _spawn(self, fn) -> _Worker:
+        module = getattr(fn, "__module__", None)
+        if self._ctx.get_start_method() == "forkserver" and module not in (None, "__main__"):
+            self._ctx.set_forkserver_preload([module])  # read when the server starts
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
-        process = self._ctx.Process(target=_worker_main, args=(child_conn, os.getpid()),
+        process = self._ctx.Process(target=_worker_main, args=(child_conn, os.getpid(), {**os.environ, **BLAS_ENV}),
                                     name="codesign-worker", daemon=True)
         with _environment(BLAS_ENV):
             process.start()
@@ -414,7 +465,7 @@ class LocalExecutor(_Executor):
                         now.append((i, TaskFailure("error", "the item could not be pickled (" + failure.message
                                                    + ")", failure.traceback)))
                         continue
-                worker = idle.pop() if idle else self._spawn()
+                worker = idle.pop() if idle else self._spawn(fn)
                 try:
                     worker.conn.send_bytes(task)
                 except OSError:  # the worker has died without an item

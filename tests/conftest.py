@@ -1,11 +1,11 @@
+import fcntl
 import json
 import os
 import pathlib
 import shutil
 import subprocess
 import sys
-import tempfile
-import threading
+import sysconfig
 from typing import NamedTuple
 
 import pytest
@@ -49,30 +49,123 @@ def run_study(scenario, out, *args):
     return StudyRun(out, json.loads((out / "result.json").read_text()), proc)
 
 
-# The studies several modules read are run once per session (a module's own
-# shapes stay in the module).  They are slow: a test that uses one, directly or
-# through another fixture, is marked slow here; every other slow test says so itself.
-SLOW_FIXTURES = {"quick_study", "vendor_study"}
+# The installed wheel and the studies several modules read are made once per
+# session, by whichever xdist worker asks first (the others wait for it), and
+# each worker reads a copy of a study of its own (a module's own shapes stay
+# in the module).  They are slow:
+# a test that uses one, directly or through another fixture, is marked slow
+# here; every other slow test says so itself.
+SLOW_FIXTURES = {"quick_study", "vendor_study", "wheel"}
+
+# the modules that take longest start first (pytest -n N --dist loadgroup runs a module on one worker),
+# so that none of them is left running alone at the end
+LONGEST_FIRST = ("test_asktell", "test_conformance", "test_wheel", "test_live", "test_faults", "test_study",
+                 "test_inner", "test_report", "test_export")
 
 
 @pytest.hookimpl(tryfirst=True)  # before -m deselects
 def pytest_collection_modifyitems(config, items):
-    reads_a_study = {item.path for item in items if SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))}
     grouped = config.pluginmanager.hasplugin("xdist")
     for item in items:
         if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
         if grouped:  # pytest -n N --dist loadgroup (the README's command): a module's tests share one worker, so
-            # its module fixtures run once, and the modules that read the session's studies share one
-            item.add_marker(pytest.mark.xdist_group("studies" if item.path in reads_a_study else item.path.stem))
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))  # its module fixtures run once
+    if grouped:
+        rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+        items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))  # stable: the rest keep their order
+
+
+def shared_once(tmp_path_factory, name, make):
+    """``make(folder)``'s JSON-able value, computed once per session whatever the number of xdist
+    workers: the first worker to ask runs it in a folder shared by all (holding a lock), the others
+    wait and read it.  Returns (its folder, the value)."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the session's folder, above each worker's own
+    folder, done = root / name, root / f"{name}.json"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            folder.mkdir(exist_ok=True)
+            value = make(folder)
+            done.write_text(json.dumps(value))
+    return folder, json.loads(done.read_text())
+
+
+def shared_study(tmp_path_factory, name, run):
+    """A study run once per session (shared_once) by ``run(out)`` (a finished process: its output is
+    kept); this worker's own copy of its run directory (the report tests write into it)."""
+    def make(folder):
+        done = run(folder / "run")
+        return dict(args=[str(a) for a in done.args], returncode=done.returncode, stdout=done.stdout,
+                    stderr=done.stderr)
+
+    folder, proc = shared_once(tmp_path_factory, name, make)
+    out = tmp_path_factory.mktemp(name) / "run"
+    shutil.copytree(folder / "run", out)
+    return StudyRun(out, json.loads((out / "result.json").read_text()), subprocess.CompletedProcess(**proc))
+
+
+def run_checked(cmd, cwd, env, timeout=900):
+    """``cmd`` as a subprocess, which must succeed."""
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"{' '.join(map(str, cmd))} exited {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+class Installed(NamedTuple):
+    """The wheel and the fresh environment it is installed in: its bin folder, a working folder outside
+    the repository, the environment variables (a fresh FMU cache, its bin folder first on PATH)."""
+    wheel: pathlib.Path
+    bin_dir: pathlib.Path
+    work: pathlib.Path
+    env: dict
+
+
+#: what the wheel is not built from (a stale build/ would leak into it)
+NOT_SOURCES = (".git", ".venv", "build", "dist", "runs", "*.egg-info", "__pycache__", ".pytest_cache")
+
+
+def install_wheel(root):
+    """Builds the wheel from a copy of the checkout and installs it alone (--no-deps) into a fresh virtual
+    environment whose third-party packages come from this one, through a .pth file of plain paths (so
+    this environment's own .pth files, its editable codesign among them, are not read)."""
+    src = root / "src"
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(*NOT_SOURCES))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    run_checked([sys.executable, "-m", "pip", "wheel", src, "--no-deps", "-q", "-w", root / "dist"], root, env)
+    wheel, = (root / "dist").glob("codesign-*.whl")
+    venv = root / "venv"
+    run_checked([sys.executable, "-m", "venv", venv], root, env)
+    bin_dir = venv / "bin"
+    run_checked([bin_dir / "python", "-m", "pip", "install", "-q", "--no-deps", wheel], root, env)
+    site = run_checked([bin_dir / "python", "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                       root, env).stdout.strip()
+    parent = dict.fromkeys(sysconfig.get_paths()[k] for k in ("purelib", "platlib"))
+    pathlib.Path(site, "codesign_test_dependencies.pth").write_text("\n".join(parent) + "\n")
+    work = root / "work"
+    work.mkdir()
+    env.update(CODESIGN_CACHE=str(root / "cache"), PATH=f"{bin_dir}{os.pathsep}{env.get('PATH', '')}")
+    return dict(wheel=str(wheel), bin_dir=str(bin_dir), work=str(work), env=env)
 
 
 @pytest.fixture(scope="session")
-def quick_study(tmp_path_factory):
-    """scenarios/quick.toml (2 iterations of 4, confirmation, Table 16), uninterrupted on the process pool:
-    read by test_study, test_export and test_report (which writes its report and figures into the run
-    directory; nothing else writes there)."""
-    return run_study(QUICK, tmp_path_factory.mktemp("quick") / "run", "--workers", 2)
+def wheel(tmp_path_factory):
+    """The wheel of this checkout, installed outside the repository (install_wheel, once per session)."""
+    _, value = shared_once(tmp_path_factory, "wheel", install_wheel)
+    return Installed(pathlib.Path(value["wheel"]), pathlib.Path(value["bin_dir"]), pathlib.Path(value["work"]),
+                     value["env"])
+
+
+@pytest.fixture(scope="session")
+def quick_study(tmp_path_factory, wheel):
+    """``codesign run quick`` (scenarios/quick.toml by name: 2 iterations of 4, confirmation, Table 16),
+    uninterrupted on the process pool, by the wheel installed outside the repository: read by test_study,
+    test_export, test_asktell, test_report (which writes its report and figures into the run directory)
+    and test_wheel."""
+    return shared_study(tmp_path_factory, "quick", lambda out: run_checked(
+        [wheel.bin_dir / "codesign", "run", "quick", "--out", out, "--workers", 2], wheel.work, wheel.env))
 
 
 @pytest.fixture(scope="session")
@@ -82,56 +175,15 @@ def vendor_study(tmp_path_factory):
     sys.path.insert(0, str(REPO / "tests" / "fmus"))
     from build import build
 
-    fmu = tmp_path_factory.mktemp("osc") / "Oscillator.fmu"
-    shutil.copyfile(build("oscillator"), fmu)
-    return run_study(VENDOR, tmp_path_factory.mktemp("vendor") / "run", "--fmu", fmu, "--workers", 2)
+    def run(out):
+        fmu = shutil.copyfile(build("oscillator"), out.parent / "Oscillator.fmu")
+        return run_study(VENDOR, out, "--fmu", fmu, "--workers", 2).proc
 
-
-# -- long checks started with the session -------------------------------------------------------
-#
-# A command that takes minutes of one core and depends on nothing the tests do starts as soon as
-# the session knows it will run the test that checks it, on the core the (serial) test process
-# leaves idle; the test then waits for its outcome.
-
-#: node id of the test -> the command it checks
-EARLY = {"tests/test_fmu_interface.py::test_generated_sources_are_up_to_date[derive_bat.py]":
-         (sys.executable, str(REPO / "fmus" / "bat" / "derive_bat.py"), "--check")}
-_STARTED = {}  # node id -> (process, its output file)
-
-
-def pytest_collection_finish(session):
-    if os.environ.get("PYTEST_XDIST_WORKER"):  # every worker collects every test: under xdist, the test runs it
-        return
-    for item in session.items:
-        argv = EARLY.get(item.nodeid)
-        if argv and item.nodeid not in _STARTED:
-            out = tempfile.TemporaryFile("w+")
-            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, text=True, cwd=REPO)
-            # reaped as it ends: a zombie child trips tests that walk this process's children (test_faults)
-            threading.Thread(target=proc.wait, daemon=True).start()
-            _STARTED[item.nodeid] = (proc, out)
+    return shared_study(tmp_path_factory, "vendor", run)
 
 
 def pytest_sessionfinish(session):
     forkrun.ForkServer.stop()
-    for proc, out in _STARTED.values():
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        out.close()
-
-
-def command_outcome(nodeid, argv, timeout=1800):
-    """(exit code, stdout and stderr) of ``argv``: the run started with the session for this test
-    (EARLY), or one run now."""
-    if nodeid in _STARTED:
-        assert tuple(argv) == EARLY[nodeid], (argv, EARLY[nodeid])
-        proc, out = _STARTED[nodeid]
-        proc.wait(timeout)
-        out.seek(0)
-        return proc.returncode, out.read()
-    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=REPO)
-    return proc.returncode, proc.stdout + proc.stderr
 
 
 @pytest.fixture(scope="session")

@@ -10,12 +10,15 @@ command line: the child takes the caller's working directory, environment,
 argv and standard streams and runs ``codesign.cli.main`` as
 ``python -m codesign.cli`` would, in a process of its own (its own exit
 code, its own signals, its own caches: the server itself never runs any
-codesign code).
+codesign code).  The child ends without tearing down the modules it
+inherited (0.6 s of CPU each).  A shell script's ``codesign`` can be one
+too (``executable``: a small client on PATH that passes its own streams).
 
     CODESIGN_TESTS_SPAWN=1 pytest ...   # every command line as a real `python -m codesign.cli`
 """
 from __future__ import annotations
 
+import atexit
 import importlib
 import json
 import os
@@ -27,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import traceback
 
 HERE = pathlib.Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -36,17 +40,35 @@ SPAWN = os.environ.get("CODESIGN_TESTS_SPAWN") == "1" or not hasattr(os, "fork")
 
 # -- the client (the test process) -------------------------------------------------------------------------
 
+def request(server_path, argv, cwd, env, streams):
+    """Asks the server for ``codesign ARGV`` with the file descriptors ``streams`` as its standard
+    input, output and error: the connection, on which the server says the pid, then the exit code."""
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    conn.connect(server_path)
+    message = (json.dumps(dict(argv=[str(a) for a in argv], cwd=str(cwd), env=dict(env))) + "\n").encode()
+    socket.send_fds(conn, [message[:1]], streams)  # the descriptors travel with the first byte
+    conn.sendall(message[1:])
+    return conn
+
+
+def exit_code(line):
+    """The exit code the server said (a dropped connection: its watcher was killed)."""
+    return int(line) if line.strip() else -signal.SIGKILL
+
+
 class ForkedProcess:
     """One command line in a forked child: ``pid``, ``poll()``, ``wait(timeout)``, ``kill()``, ``returncode``."""
 
     def __init__(self, server_path, argv, cwd, env, stdin, stdout, stderr):
         self.argv = argv
         self.returncode = None
-        self._conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        self._conn.connect(server_path)
-        request = dict(argv=[str(a) for a in argv], cwd=str(cwd), env=dict(env), stdin=str(stdin),
-                       stdout=str(stdout), stderr=str(stderr))
-        self._conn.sendall((json.dumps(request) + "\n").encode())
+        streams = [os.open(stdin, os.O_RDONLY)] + [os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+                                                   for path in (stdout, stderr)]
+        try:
+            self._conn = request(server_path, argv, cwd, env, streams)
+        finally:
+            for fd in streams:
+                os.close(fd)
         self._reply = self._conn.makefile("r")
         self.pid = int(self._reply.readline())
 
@@ -70,8 +92,7 @@ class ForkedProcess:
                 pass
 
     def _finish(self):
-        line = self._reply.readline()
-        self.returncode = int(line) if line.strip() else -signal.SIGKILL
+        self.returncode = exit_code(self._reply.readline())
         self._reply.close()
         self._conn.close()
 
@@ -167,11 +188,14 @@ def serve(path):
 def watch(conn):
     """The request's watcher: forks the command's process, says its pid, waits, says its exit code."""
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
-    request = json.loads(conn.makefile("r").readline())
+    first, streams, _, _ = socket.recv_fds(conn, 1, 3)
+    asked = json.loads(first + conn.makefile("rb").readline())
     pid = os.fork()
     if pid == 0:
         conn.close()
-        command(request)
+        command(asked, streams)
+    for fd in streams:
+        os.close(fd)
     conn.sendall(f"{pid}\n".encode())
     _, status = os.waitpid(pid, 0)
     conn.sendall(f"{os.waitstatus_to_exitcode(status)}\n".encode())
@@ -179,23 +203,82 @@ def watch(conn):
     os._exit(0)
 
 
-def command(request):
+def command(asked, streams):
     """Becomes ``python -m codesign.cli ARGV`` in the caller's folder, environment and streams."""
-    os.chdir(request["cwd"])
+    os.chdir(asked["cwd"])
     os.environ.clear()
-    os.environ.update(request["env"])
+    os.environ.update(asked["env"])
     tempfile.tempdir = None  # TMPDIR as the caller has it
-    for fd, (name, flags) in enumerate([("stdin", os.O_RDONLY), ("stdout", os.O_WRONLY | os.O_CREAT | os.O_TRUNC),
-                                        ("stderr", os.O_WRONLY | os.O_CREAT | os.O_TRUNC)]):
-        opened = os.open(request[name], flags, 0o644)
-        os.dup2(opened, fd)
-        os.close(opened)
+    for fd, stream in enumerate(streams):
+        os.dup2(stream, fd)
+        os.close(stream)
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    sys.argv = ["codesign", *request["argv"]]
+    sys.argv = ["codesign", *asked["argv"]]
     from codesign.cli import main
 
-    raise SystemExit(main(request["argv"]))  # as `python -m codesign.cli`: atexit, flushed streams, exit code
+    try:
+        raise SystemExit(main(asked["argv"]))
+    except SystemExit as exc:
+        status = exit_status(exc.code)
+    except KeyboardInterrupt:  # python prints the traceback and ends by the signal
+        traceback.print_exc()
+        status = -signal.SIGINT
+    except BaseException:
+        traceback.print_exc()
+        status = 1
+    # ends as `python -m codesign.cli` does (atexit functions, flushed streams, the exit status), without
+    # tearing down the modules the server imported: that costs 0.6 s of CPU per command line
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if status < 0:
+        signal.signal(-status, signal.SIG_DFL)
+        os.kill(os.getpid(), -status)
+    os._exit(status)
+
+
+def exit_status(code):
+    """The exit status of ``SystemExit(code)``, as the interpreter makes it."""
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code & 0xFF
+    print(code, file=sys.stderr)
+    return 1
+
+
+# -- a `codesign` executable for scripts -------------------------------------------------------------------
+
+SERVER_ENV = "CODESIGN_TESTS_FORK_SERVER"
+
+
+def executable(folder) -> dict:
+    """The environment under which a script's ``codesign`` is a command line forked from this test
+    process's server: a ``codesign`` in ``folder``, first on PATH (with CODESIGN_TESTS_SPAWN=1, the
+    installed one)."""
+    env = dict(os.environ, PATH=f"{pathlib.Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    if SPAWN:
+        return env
+    shim = pathlib.Path(folder) / "codesign"
+    shim.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{pathlib.Path(__file__)}" --client "$@"\n')
+    shim.chmod(0o755)
+    return dict(env, PATH=f"{folder}{os.pathsep}{env['PATH']}", **{SERVER_ENV: ForkServer.path()})
+
+
+def client(argv):
+    """That ``codesign``: its own streams, folder and environment to the server; its exit code."""
+    conn = request(os.environ[SERVER_ENV], argv, os.getcwd(), os.environ, [0, 1, 2])
+    reply = conn.makefile("r")
+    reply.readline()  # the pid
+    code = exit_code(reply.readline())
+    if code < 0:
+        signal.signal(-code, signal.SIG_DFL)
+        os.kill(os.getpid(), -code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    serve(sys.argv[1])
+    if sys.argv[1] == "--client":
+        client(sys.argv[2:])
+    else:
+        serve(sys.argv[1])

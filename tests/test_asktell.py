@@ -8,9 +8,7 @@ The cheap plant is the test oscillator's damper study of
 tests/test_faults.py (plant-only); the one with an inner loop is the
 bundled quick study (slow)."""
 import csv
-import os
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-import pathlib
 import shutil
 import json
 import subprocess
@@ -22,6 +20,7 @@ import codesign
 from codesign import TellError
 from codesign.scenario import load_scenario
 
+import forkrun
 from conftest import REPO, run_cli
 
 sys.path.insert(0, str(REPO / "tests"))
@@ -110,8 +109,8 @@ def drive_with_episode_command(scenario, run_dir, tmp_path, seed=None, rig=episo
         asked = cli("ask", run_dir)
 
 
-def same_result(a, b):
-    keep = lambda r: {k: v for k, v in r.items() if k not in VOLATILE}  # noqa: E731
+def same_result(a, b, also=()):
+    keep = lambda r: {k: v for k, v in r.items() if k not in VOLATILE + also}  # noqa: E731
     assert keep(a) == keep(b)
     assert a["simulated_seconds"] == pytest.approx(b["simulated_seconds"], rel=1e-12)
 
@@ -125,9 +124,9 @@ def test_an_ask_tell_study_with_codesign_episode_as_the_rig_ends_where_codesign_
         text = (REPO / "docs" / "lab.md").read_text()
         script = tmp_path / "lab.sh"
         script.write_text(text.split("```bash\n", 1)[1].split("```", 1)[0])
-        env = dict(os.environ, PATH=f"{pathlib.Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-        done = subprocess.run(["bash", script, damper, run_dir], capture_output=True, text=True, env=env,
-                              timeout=900)
+        (tmp_path / "bin").mkdir()
+        done = subprocess.run(["bash", script, damper, run_dir], capture_output=True, text=True,
+                              env=forkrun.executable(tmp_path / "bin"), timeout=900)
         assert done.returncode == 0, done.stderr
         assert (run_dir / "report.html").is_file()
     else:
@@ -258,14 +257,16 @@ def test_set_inner_settings_and_inner_off_reach_the_episode():
 
 @pytest.mark.slow
 def test_an_ask_tell_study_with_an_inner_loop_ends_where_codesign_run_does(quick_study, tmp_path):
-    """The quick study (RGP-C in every episode; `codesign run` of it is the
-    session's quick_study): the rig must run the asked adapter seed, and the
+    """The quick study (RGP-C in every episode; `codesign run quick` of the
+    installed wheel is the session's quick_study): the rig must run the asked adapter seed, and the
     Table 16 rows at fixed parameters (inner=off).  Its rig is codesign.run_episode in two worker
     processes (a BAT `codesign episode` spends 2 s of its 6 importing)."""
     drive_with_episode_command("quick", tmp_path / "lab", tmp_path, rig=api_episode, rigs=ProcessPoolExecutor)
     expected = quick_study.result
     result = json.loads((tmp_path / "lab" / "result.json").read_text())
-    same_result(result, expected)
+    # the session's quick study ran from the wheel, on the same sources built in its own FMU cache: another
+    # path, and other bytes (its zip entries record when it was built; their contents are the same)
+    same_result(result, expected, also=("fmu", "fmu_sha256"))
     assert [row["J"] for row in result["table16"]] == [row["J"] for row in expected["table16"]]
 
 

@@ -55,6 +55,10 @@ def blas_env(x):
     return {k: os.environ.get(k) for k in executors.BLAS_ENV}
 
 
+def environment_and_folder(name):
+    return os.environ.get(name), os.getcwd()
+
+
 _SEEN = set()
 
 
@@ -188,6 +192,20 @@ def test_local_workers_have_one_blas_thread(local, monkeypatch):
     assert dict(local.map(blas_env, [0]))[0] == dict.fromkeys(executors.BLAS_ENV, "1")
     assert os.environ["OMP_NUM_THREADS"] == "8" and os.environ["OPENBLAS_NUM_THREADS"] == "4"
     assert "MKL_NUM_THREADS" not in os.environ
+
+
+def test_each_new_worker_takes_this_process_environment_and_folder_as_they_are_then(monkeypatch, tmp_path):
+    """Forked from a fork server started earlier, a worker still sees the variables and the folder of
+    the moment its executor started it, as a spawned one does."""
+    seen = []
+    for k in range(2):
+        folder = tmp_path / f"folder{k}"
+        folder.mkdir()
+        monkeypatch.setenv("CODESIGN_TEST_VALUE", f"value {k}")
+        monkeypatch.chdir(folder)
+        with LocalExecutor(1) as ex:
+            seen.append(dict(ex.map(environment_and_folder, ["CODESIGN_TEST_VALUE"]))[0])
+    assert seen == [("value 0", str(tmp_path / "folder0")), ("value 1", str(tmp_path / "folder1"))]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")

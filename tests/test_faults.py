@@ -6,6 +6,7 @@ The plant is the test oscillator released from x0 = 1 m, a plant-only
 design of its damper (tests/test_plant_only.py): cheap, deterministic
 episodes whose results a retry must reproduce exactly."""
 import json
+import multiprocessing
 import os
 import pathlib
 import signal
@@ -210,10 +211,11 @@ def test_a_worker_killed_by_a_signal_mid_episode_changes_nothing(tmp_path):
 
         deadline, seen = time.time() + 120, {}
         while time.time() < deadline and not killed:
-            for child in psutil.Process().children():
+            for worker in multiprocessing.active_children():  # forked by a fork server or spawned
+                if worker.name != "codesign-worker":
+                    continue
                 try:
-                    if "spawn_main" not in " ".join(child.cmdline()):
-                        continue
+                    child = psutil.Process(worker.pid)
                     busy = sum(child.cpu_times()[:2])
                 except psutil.Error:
                     continue

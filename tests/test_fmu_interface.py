@@ -13,7 +13,6 @@ from fmpy.validation import validate_fmu
 
 from codesign import fmubuild
 
-from conftest import command_outcome
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 
@@ -60,13 +59,12 @@ def test_shared_library_has_no_dynamic_sundials_dependency(bat_fmu, tmp_path):
     assert " fmi2DoStep" in symbols
 
 
-# derive_bat.py --check derives the model with sympy again (seconds of one core since issue 16), started with the session
-# (conftest.EARLY)
+# derive_bat.py --check derives the model with sympy again (seconds of one core since issue 16)
 @pytest.mark.parametrize("script", ["variables.py", pytest.param("derive_bat.py", marks=pytest.mark.slow)])
-def test_generated_sources_are_up_to_date(script, request):
-    returncode, output = command_outcome(request.node.nodeid, (sys.executable, str(REPO / "fmus" / "bat" / script),
-                                                               "--check"))
-    assert returncode == 0, output
+def test_generated_sources_are_up_to_date(script):
+    done = subprocess.run([sys.executable, str(REPO / "fmus" / "bat" / script), "--check"], capture_output=True,
+                          text=True, timeout=1800, cwd=REPO)
+    assert done.returncode == 0, done.stdout + done.stderr
 
 
 def test_build_is_cached_by_source_hash(bat_fmu, tmp_path):

@@ -38,3 +38,15 @@ def test_a_killed_command_line_reports_the_signal(tmp_path):
     assert proc.poll() is None
     proc.kill()
     assert proc.wait(30) == -signal.SIGKILL
+
+
+def test_a_scripts_codesign_is_a_forked_command_line_with_the_scripts_own_streams(tmp_path):
+    """forkrun.executable: `codesign` in a shell script, its output piped and its exit code tested."""
+    (tmp_path / "bin").mkdir()
+    script = 'codesign scenarios | head -1; codesign run; echo "exit $?"; codesign scenarios --copy quick mine'
+    done = subprocess.run(["sh", "-c", script], capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                          env=forkrun.executable(tmp_path / "bin"))
+    first, usage = spawned(["scenarios"]).stdout.splitlines()[0], spawned(["run"])
+    assert done.stdout.splitlines()[:2] == [first, f"exit {usage.returncode}"] and usage.returncode != 0, done
+    assert usage.stderr in done.stderr
+    assert (tmp_path / "mine" / "quick.toml").is_file()
