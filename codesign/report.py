@@ -208,6 +208,12 @@ def _final_design(run):
                           + (f": {_e(confirm['reason'])}" if confirm.get("reason") else "")))
         if best.get("predicted_J") is not None:
             facts.append(("predicted J^ (response surface)", _num(best["predicted_J"], 6)))
+        perceived = best.get("perceived_optimum")
+        if perceived:  # the study kept its best batch design: say what it gave way to
+            where = ", ".join(f"{_e(k)} = {_num(v)}" for k, v in perceived["design"].items())
+            facts.append(("perceived optimum (not kept)",
+                          f"{where}: predicted J^ = {_num(perceived.get('predicted_J'), 6)}, its confirmation "
+                          f"J = {_num(perceived['confirm'].get('J'), 6)}, worse than this batch design's"))
     elif run.rows:
         facts.append(("predicted J^ (response surface)",
                       f"{_num(run.rows[-1]['predicted_J'], 6)} +- {_num(run.rows[-1]['predicted_sd'], 3)}"))

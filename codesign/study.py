@@ -38,7 +38,7 @@ from .scenario import Scenario
 from .specs import value_text, values_text
 from .store import EpisodeRecord, Store
 
-__all__ = ["Study", "Stage", "worse_than_nominal", "nominal_controller_kept", "kept_nominal_note", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "worse_than_observed",
+__all__ = ["Study", "Stage", "worse_than_nominal", "nominal_controller_kept", "kept_nominal_note", "CRASH_ATTEMPTS", "finished_episodes", "StudyError", "StudyResult", "start_study", "resume_study", "run_study", "episode_config", "best_observed", "best_batch_record", "better", "kept_observed_note", "worse_than_observed",
            "outer_strategy", "propose_batch", "tell_results", "update_strategy", "comparison_cases",
            "format_result", "iteration_line"]
 
@@ -199,6 +199,11 @@ def _episode_seed(seed, iteration, slot):
 
 # -- the study ------------------------------------------------------------
 
+#: The confirmation at the perceived optimum gives way to the best batch design when that beat it by more
+#: than this many standard deviations of the response surface at the perceived optimum.
+KEEP_OBSERVED_SD = 2.0
+
+
 @dataclass
 class Stage:
     """The episodes a study needs next: its ``role`` ("batch", "confirm" or
@@ -318,6 +323,17 @@ class Study:
         seed = _episode_seed(outer.seed, -1, 0)
         confirm = (yield from self._episodes("confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))]))[0]
         final["confirm"] = confirm
+        observed = best_batch_record(scenario, self.store)
+        margin = KEEP_OBSERVED_SD * summary.predicted_sd
+        if (confirm.ok and observed is not None and observed.design != best
+                and better(scenario.sense, observed.J + (margin if scenario.sense == "min" else -margin), confirm.J,
+                           _largest_J(self.store))):
+            # the perceived optimum flew worse than a design the study has flown, by more than the response
+            # surface's uncertainty there: that one is the answer, its batch episode (measured as a
+            # confirmation is) its confirmation
+            final.update(perceived={"design": best, "confirm": confirm}, design=list(observed.design),
+                         confirm=observed)
+            best, confirm = list(observed.design), observed
         if not confirm.ok or not outer.compare:
             return final
         cases = comparison_cases(scenario, best, confirm.controller)
@@ -503,6 +519,16 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     plant, controller = space.split(final["design"])
     best = {"plant": _typed_plant(scenario, plant), "plant_si": plant, "controller": scenario.typed_controller(controller),
             "controller_si": controller, "predicted_J": rows[-1]["predicted_J"] if rows else None}
+    perceived = final.get("perceived")
+    if perceived is not None:  # the perceived optimum flew worse than the best batch episode: that design is kept
+        record = perceived["confirm"]
+        best["design_source"] = "observed"
+        best["perceived_optimum"] = {"design": space.typed(perceived["design"]), "predicted_J": best["predicted_J"],
+                                     "confirm": {"status": record.status, "J": record.J, "reason": record.reason,
+                                                 "convergence_time": record.convergence_time}}
+        best["predicted_J"] = None
+    elif final.get("confirm") is not None:
+        best["design_source"] = "perceived optimum"
     confirm = final.get("confirm")
     if confirm is not None:
         best["confirm"] = {"status": confirm.status, "J": confirm.J, "reason": confirm.reason,
@@ -544,8 +570,9 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
     kept_nominal = best.get("controller_source") == "nominal"
     measured = (best["confirm"]["J"] if confirm is not None and confirm.ok and not kept_nominal
                 else best.get("objective"))
-    scale = max((abs(r.J) for r in store.episodes() if r.ok), default=0.0)
-    warnings = [worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"]), scale),
+    scale = _largest_J(store)
+    warnings = [kept_observed_note(best, observed) if perceived is not None else
+                worse_than_observed(scenario.sense, measured, observed, space.typed(final["design"]), scale),
                 kept_nominal_note(best) if kept_nominal else worse_than_nominal(scenario.sense, out.get("table16", ()))]
     if any(warnings):
         out["warnings"] = [w for w in warnings if w]  # the command line prints them
@@ -565,11 +592,9 @@ def nominal_controller_kept(sense, compare):
     adapted, nominal = rows["optimal system"][1], rows["optimal plant, nominal controller"]
     if not (adapted.ok and nominal[1].ok):
         return None
-    a, n = adapted.J, nominal[1].J
-    better = n < a if sense == "min" else n > a
-    if not better or abs(n - a) <= 1e-9 * max(abs(n), abs(a)):
+    if not better(sense, nominal[1].J, adapted.J):
         return None
-    return dict(nominal[0]), n
+    return dict(nominal[0]), nominal[1].J
 
 
 def kept_nominal_note(best) -> str:
@@ -580,18 +605,25 @@ def kept_nominal_note(best) -> str:
             f"J = {best['objective']:.6g}) in the Table 16 confirmation: the study keeps the nominal controller")
 
 
+def kept_observed_note(best, observed) -> str:
+    """The warning of a study that kept its best batch design over the perceived optimum."""
+    perceived = best["perceived_optimum"]
+    return (f"the perceived optimum ({values_text(perceived['design'], 5)}) flew "
+            f"J = {perceived['confirm']['J']:.6g} in its confirmation, worse than J = {observed['J']:.6g} observed at "
+            f"{values_text(observed['design'], 5)} (iteration {observed['iteration']}) by more than "
+            f"{KEEP_OBSERVED_SD:g} standard deviations of the response surface: the study keeps the observed design")
+
+
 def worse_than_nominal(sense, table16) -> str:
     """A warning when a Table 16 row beats the optimal system, else ""."""
     rows = {row["case"]: row for row in table16 if row["J"] is not None}
     best = rows.get("optimal system")
     if best is None:
         return ""
-    better = [r for label, r in rows.items() if label != "optimal system"
-              and (r["J"] < best["J"] if sense == "min" else r["J"] > best["J"])
-              and abs(r["J"] - best["J"]) > 1e-9 * max(abs(r["J"]), abs(best["J"]))]
-    if not better:
+    winners = [r for label, r in rows.items() if label != "optimal system" and better(sense, r["J"], best["J"])]
+    if not winners:
         return ""
-    top = (min if sense == "min" else max)(better, key=lambda r: r["J"])
+    top = (min if sense == "min" else max)(winners, key=lambda r: r["J"])
     return (f"the {top['case']} (J = {top['J']:.6g}) beats the optimal system (J = {best['J']:.6g}) in the "
             "Table 16 comparison: the study did not find a better design than that one; run more iterations or "
             "a larger batch, or check the inner loop's settings")
@@ -606,8 +638,7 @@ def worse_than_observed(sense, J, observed, design=None, scale=0.0) -> str:
     if J is None or observed is None or (design is not None and observed["design"] == design):
         return ""
     seen = observed["J"]
-    # ``scale``: the largest |J| of the study, so that two values of J at the noise floor do not differ
-    if not (seen < J if sense == "min" else seen > J) or abs(seen - J) <= 1e-9 * max(abs(J), abs(seen), scale):
+    if not better(sense, seen, J, scale):
         return ""
     return (f"the perceived optimum's J = {J:.6g} is worse than J = {seen:.6g} observed at "
             + values_text(observed["design"], 5)
@@ -615,14 +646,30 @@ def worse_than_observed(sense, J, observed, design=None, scale=0.0) -> str:
             "iterations or a larger batch, or take the observed design")
 
 
-def best_observed(scenario, store):
-    """The best successful batch episode of the study: its design (typed),
-    J, iteration (1-based) and slot; None before any."""
+def best_batch_record(scenario, store):
+    """The best successful batch episode of the study (its EpisodeRecord), None before any."""
     ok = [r for r in store.episodes("batch") if r.ok]
     if not ok:
         return None
-    pick = min if scenario.sense == "min" else max
-    r = pick(ok, key=lambda rec: rec.J)
+    return (min if scenario.sense == "min" else max)(ok, key=lambda rec: rec.J)
+
+
+def better(sense, a, b, scale=0.0) -> bool:
+    """J = a better than J = b beyond rounding; ``scale``, the largest |J|
+    of the study, keeps two values at the noise floor from differing."""
+    return (a < b if sense == "min" else a > b) and abs(a - b) > 1e-9 * max(abs(a), abs(b), scale)
+
+
+def _largest_J(store) -> float:
+    return max((abs(r.J) for r in store.episodes() if r.ok), default=0.0)
+
+
+def best_observed(scenario, store):
+    """The best successful batch episode of the study: its design (typed),
+    J, iteration (1-based) and slot; None before any."""
+    r = best_batch_record(scenario, store)
+    if r is None:
+        return None
     return {"design": scenario.design.typed(r.design), "J": r.J, "iteration": r.iteration + 1, "slot": r.slot,
             "controller": scenario.typed_controller(r.controller)}
 

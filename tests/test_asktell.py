@@ -284,3 +284,44 @@ def test_ask_and_tell_wait_for_no_one_a_directory_in_use_is_one_line(asked, tmp_
     finally:
         holder.close()
     assert study.ask().ids == ["1-1", "1-2", "1-3"]
+
+
+def tell_until_finished(study, J_of_row):
+    """Tells every asked row J_of_row(row) until the study ends; its result."""
+    while True:
+        batch = study.ask()
+        if batch is None or not batch.rows:
+            break
+        study.tell([{"id": row["id"], "J": J_of_row(row)} for row in batch.rows])
+    return json.loads((study.run_dir / "result.json").read_text())
+
+
+@pytest.mark.parametrize("confirmation", ["worse", "as measured"])
+def test_a_perceived_optimum_that_flies_worse_than_a_flown_design_gives_way_to_it(damper, tmp_path, confirmation):
+    """The study's answer is never worse than a batch episode it has
+    flown: a confirmation worse than the best batch design keeps that design
+    (its batch episode as its confirmation, Table 16 flown there)."""
+    def J_of_row(row):
+        if row["role"] == "confirm" and confirmation == "worse":
+            return 10.0
+        return (float(row["c"]) - 2.4) ** 2 + 0.5
+
+    # one iteration of four (c = 0.5, 1.75, 2.75, 3.75): the perceived optimum, 2.25, has not flown
+    scenario = tmp_path / "damper.toml"
+    scenario.write_text(damper.read_text().replace("iterations = 3", "iterations = 1")
+                        .replace("batch_size = 3", "batch_size = 4"))
+    study = codesign.ask_tell(scenario, out=tmp_path / "lab")
+    result = tell_until_finished(study, J_of_row)
+    best, observed = result["best"], result["best_observed"]
+    table = {row["case"]: row for row in result["table16"]}
+    if confirmation == "worse":
+        assert best["design_source"] == "observed" and best["plant"] == {"c": pytest.approx(2.75)}
+        assert best["plant"] == observed["design"] and best["confirm"]["J"] == observed["J"]
+        assert best["perceived_optimum"]["confirm"]["J"] == 10.0
+        assert best["perceived_optimum"]["design"] != observed["design"] and best["predicted_J"] is None
+        assert table["optimal system"]["plant"] == observed["design"]
+        assert any("the study keeps the observed design" in w for w in result["warnings"])
+    else:
+        assert best["design_source"] == "perceived optimum" and "perceived_optimum" not in best
+        assert best["confirm"]["J"] <= observed["J"]
+        assert table["optimal system"]["plant"] == best["plant"]

@@ -846,3 +846,69 @@ def test_response_lag_low_passes_the_measurement_row_and_returns_to_it_after_a_d
     assert np.allclose(g, J_b, atol=1e-8)
     with pytest.raises(ValueError, match="response_lag"):
         RGPCFilter(X, response_lag=-1.0)
+
+
+def _transient_plant_optimum(outlier_z, seed):
+    """Where RGP-C converges when visiting p < 0.35 sets off a disturbance of
+    the plant (+1 decaying over 4 s, oscillating at 1.5 s) that lasts while
+    the parameters travel back: f's minimum at p = 0.6, AR(1) noise as the
+    filter models it."""
+    from codesign.inner import RGPAdapter
+
+    def f(p):
+        return 1.0 + 2.0 * (p - 0.6) ** 2
+
+    ad = RGPAdapter(["p"], [0.0], [1.0], "min", 0.05, points_per_dim=21, length_scale=0.25, signal_var=0.3,
+                    noise_var=1e-4, tau=1.0, max_rate=0.05, eps_R=0.02, min_time=60, outlier_z=outlier_z)
+    ad.reset([0.5])
+    rng = np.random.default_rng(seed)
+    t, dt, t_kick, noise = 0.0, 0.05, None, 0.0
+    psi = math.exp(-dt / 1.0)
+    while not ad.converged and t < 600:
+        p = float(ad.propose(t)[0])
+        t += dt
+        if t_kick is None and p < 0.35:
+            t_kick = t
+        disturbance = (0.0 if t_kick is None else
+                       math.exp(-(t - t_kick) / 4.0) * (1.0 + 0.5 * math.sin(2 * math.pi * (t - t_kick) / 1.5)))
+        noise = psi * noise + math.sqrt(1e-4 * (1 - psi * psi)) * rng.standard_normal()
+        ad.observe(t, [p], f(p) + disturbance + noise)
+    assert ad.converged and t_kick is not None
+    return float(ad.best()[0])
+
+
+def test_the_robust_update_keeps_a_transient_set_off_at_the_edge_from_moving_the_optimum():
+    robust = [_transient_plant_optimum(4.0, seed) for seed in range(5)]
+    plain = [_transient_plant_optimum(None, seed) for seed in range(5)]
+    assert all(abs(p - 0.6) < 0.025 for p in robust), robust  # the optimum's grid point, every seed
+    assert sum(abs(p - 0.6) > 0.025 for p in plain) >= 4, plain  # the transient charged to the path back
+
+
+def test_the_robust_update_inflates_R_by_the_squared_excess_z_score_and_leaves_ordinary_samples_alone():
+    X = np.linspace(0.0, 1.0, 11)[:, None]
+    robust = RGPCFilter(X, 0.2, 1.0, 1e-3, 1.0, 0.1, outlier_z=4.0)
+    plain = RGPCFilter(X, 0.2, 1.0, 1e-3, 1.0, 0.1)
+    for filt in (robust, plain):
+        filt.reset()
+    rng = np.random.default_rng(0)
+    for t in np.arange(1, 201) * 0.1:  # samples of f as the model describes them: bit for bit the plain filter
+        u = [0.5 + 0.3 * math.sin(t)]
+        y = 0.2 * math.cos(3 * u[0]) + 0.02 * rng.standard_normal()
+        robust.update(u, y, t)
+        plain.update(u, y, t)
+    assert robust.n_inflated == 0
+    assert np.array_equal(robust.kf.x, plain.kf.x) and np.array_equal(robust.kf.P, plain.kf.P)
+    t, u = 20.1, [0.5 + 0.3 * math.sin(20.1)]
+    mean, var = plain.predict(u)
+    y = mean + 30.0 * math.sqrt(var + 1e-3)  # 30 predictive sd off
+    z, h, R, _, _, _ = plain.measurement(t, u, y)
+    plain.update_scalar(z, h, R * (30.0 / 4.0) ** 2)  # the reference: R' inflated by (z / outlier_z)^2
+    robust.update(u, y, t)
+    assert robust.n_inflated == 1 and robust.z_score == pytest.approx(30.0, rel=1e-9)
+    assert np.allclose(robust.kf.x, plain.kf.x, rtol=0, atol=1e-12)
+    assert np.allclose(robust.kf.P, plain.kf.P, rtol=0, atol=1e-12)
+    robust.update(u, mean, t + 0.1)  # back to normal: y_(k-1) is in the difference, so it is inflated too
+    assert robust.n_inflated == 2 and robust.z_score < 4.0
+    with pytest.raises(ValueError, match="outlier_z"):
+        RGPCFilter(X, outlier_z=-1.0)
+    assert RGPCFilter(X, outlier_z=0).outlier_z is None  # 0: off

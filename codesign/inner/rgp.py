@@ -282,6 +282,16 @@ class RGPAdapter(GridAdapter):
         the samples a plant gives while it still answers an earlier point
         are charged to the point it has reached, and a moving adaptation
         converges off the optimum (docs/inner.md, "Response lag").
+    outlier_z : float or None
+        Robust update, off by default (None or 0): a sample more than this
+        many predictive standard deviations from the posterior has its
+        noise variance inflated by (z / outlier_z)^2 (see
+        :class:`~codesign.inner.rgpc_filter.RGPCFilter`).  Against a
+        transient the plant goes through after one point (a tether swing
+        set off near a failure boundary), which would otherwise be charged
+        to the points the parameters travel through meanwhile; it mutes a
+        plant degrading towards a failure as much (docs/inner.md, "Robust
+        update").
     guard_hold : float or None
         After :meth:`avoid`, seconds of heading for the perceived optimum
         before eq 80 selects again and before another avoid counts
@@ -314,8 +324,8 @@ class RGPAdapter(GridAdapter):
                  signal_var=1.0, noise_var=0.01, tau=1.0, prior_mean=None, white_noise=False, K_sel=5.0,
                  max_rate=0.05, select_every=1.0, k_conf=1.96, eps_R=0.01, flatness_scale=None, min_time=None,
                  n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, average_window=None,
-                 guard_hold=None, jitter=1e-8, kalman_update="rank_one", response_lag=0.0, log_scale=(),
-                 memory_limit=DEFAULT_MEMORY_LIMIT):
+                 guard_hold=None, jitter=1e-8, kalman_update="rank_one", response_lag=0.0, outlier_z=None,
+                 log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
         d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit)
         self.length_scale = check_length_scales(length_scale, d)
         self.signal_var = check_positive("signal_var", signal_var)
@@ -349,6 +359,7 @@ class RGPAdapter(GridAdapter):
         self.jitter = check_positive("jitter", jitter)
         self.kalman_update = check_kalman_update(kalman_update)
         self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
+        self.outlier_z = None if outlier_z is None else (check_positive("outlier_z", outlier_z, allow_zero=True) or None)
         self.filter = None
         self.hyper = None
 
@@ -376,7 +387,8 @@ class RGPAdapter(GridAdapter):
                           self.signal_var if signal_var is None else signal_var,
                           self.noise_var if noise_var is None else noise_var,
                           self.tau, self.dt, prior_mean, self.white_noise, self.jitter, self.memory_limit,
-                          kalman_update=self.kalman_update, response_lag=self.response_lag)
+                          kalman_update=self.kalman_update, response_lag=self.response_lag,
+                          outlier_z=self.outlier_z)
 
     # -- state -------------------------------------------------------------
     def reset(self, p0) -> None:

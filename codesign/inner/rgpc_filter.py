@@ -130,6 +130,20 @@ class RGPCFilter:
         73-79.  Exact for an index that follows f(p) through a first-order
         lag (a static map, then the lag); after a dwell of several T at one
         point, g_k is that point's row again.
+    outlier_z : float or None
+        Robust update (default None or 0: off).  A measurement whose
+        residual from the posterior, r = y_k - mu_p(u_k) (eq 64), lies more
+        than outlier_z predictive standard deviations from it,
+        z = |r| / sqrt(C_p + noise_var) > outlier_z (eq 65 plus the noise),
+        has its R inflated by (z / outlier_z)^2, so its pull on the
+        posterior falls as 1 / z: a plant disturbed away from what p_c
+        gives (a transient set off elsewhere) does not rewrite f where the
+        filter already knows it.  For RGP-C the larger z of y_k and
+        y_(k-1) counts, as both enter the differenced measurement.  Where
+        the filter knows little (C_p near signal_var), real structure of f
+        gives small z and is taken in full.  It mutes a real danger signal
+        as much: a plant that degrades steadily as the parameters approach
+        a failure boundary looks like a disturbance too (docs/inner.md).
 
     Attributes
     ----------
@@ -150,7 +164,7 @@ class RGPCFilter:
 
     def __init__(self, X, length_scale=0.2, signal_var=1.0, noise_var=0.01, tau=1.0, dt=0.025,
                  prior_mean=0.0, white_noise=False, jitter=1e-8, memory_limit=DEFAULT_MEMORY_LIMIT,
-                 symmetrize_every=100, kalman_update="rank_one", response_lag=0.0):
+                 symmetrize_every=100, kalman_update="rank_one", response_lag=0.0, outlier_z=None):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if X.ndim != 2 or X.shape[0] < 1 or not np.all(np.isfinite(X)):
             raise ValueError(f"X: expected a finite (s, d) array of basis vectors, got shape {X.shape}")
@@ -172,6 +186,7 @@ class RGPCFilter:
         self.symmetrize_every = int(symmetrize_every)
         self.kalman_update = check_kalman_update(kalman_update)
         self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
+        self.outlier_z = None if outlier_z is None else (check_positive("outlier_z", outlier_z, allow_zero=True) or None)
         self.kf = None
         self.L = None  # Cholesky factor of K(X,X) + jitter I, made at the first reset()
 
@@ -211,7 +226,10 @@ class RGPCFilter:
         self.kf = kf
         self.n_updates = 0
         self.psi = 0.0
-        self._prev = None  # (t, y, J, B) of the previous measurement (J, B low-passed with response_lag)
+        self.z_score = 0.0  # |residual| / predictive sd of the last measurement (with outlier_z)
+        self.R_inflation = 1.0  # the factor its R was multiplied by
+        self.n_inflated = 0  # measurements whose R was inflated since reset()
+        self._prev = None  # (t, y, J, B, z) of the previous measurement (J, B low-passed with response_lag)
 
     # -- inference (eqs 63-65) -------------------------------------------
     def interpolate(self, u):
@@ -359,7 +377,7 @@ class RGPCFilter:
         m = self.prior_mean
         if self._prev is None:
             return y - m + m * J.sum(), J, self.noise_var + B, 0.0, J, B
-        t_prev, y_prev, J_prev, B_prev = self._prev
+        t_prev, y_prev, J_prev, B_prev, _ = self._prev
         h_t = (t - t_prev) if t is not None else self.dt
         if not h_t > 0:
             raise ValueError(f"t: measurements must move forward in time, got {t!r} after {t_prev:g}")
@@ -384,9 +402,27 @@ class RGPCFilter:
         if t is None:
             t = 0.0 if self._prev is None else self._prev[0] + self.dt
         z, h, R, psi, J, B = self.measurement(t, u, y)
+        z_score = 0.0
+        if self.outlier_z is not None:
+            z_score = self._z_score(y, J, B)
+            # the differenced measurement holds y_(k-1) too: the larger of the two counts
+            worst = z_score if self._prev is None or self.white_noise else max(z_score, self._prev[4])
+            self.R_inflation = (worst / self.outlier_z) ** 2 if worst > self.outlier_z else 1.0
+            if self.R_inflation > 1.0:
+                R *= self.R_inflation
+                self.n_inflated += 1
+            self.z_score = z_score
         if self.kalman_update == "rank_one":
             self.update_scalar(z, h, R)
         else:
             self.update_filterpy(z, h, R)
         self.psi = psi
-        self._prev = (float(t), y, J, B)
+        self._prev = (float(t), y, J, B, z_score)
+
+    def _z_score(self, y, J, B) -> float:
+        """|y - mu_p| / sqrt(C_p + noise_var) for the row J (eqs 64, 65) before the update."""
+        x = self.kf.x[:, 0]
+        m = self.prior_mean
+        residual = y - m - float(J @ (x - m))
+        var = B + float(J @ (self.kf.P @ J)) + self.noise_var
+        return abs(residual) / math.sqrt(var)
