@@ -44,7 +44,7 @@ import scipy.special
 from ..kernels import se_kernel
 from ..sense import check_sense
 from .base import DEFAULT_MEMORY_LIMIT, GridAdapter, check_length_scales, check_positive
-from .rgpc_filter import RGPCFilter, check_kalman_update
+from .rgpc_filter import RGPCFilter, check_kalman_update, check_outlier_z
 
 __all__ = ["RGPAdapter", "optimum_moments_mc", "optimum_moments_independent", "fit_hyperparameters"]
 
@@ -359,7 +359,7 @@ class RGPAdapter(GridAdapter):
         self.jitter = check_positive("jitter", jitter)
         self.kalman_update = check_kalman_update(kalman_update)
         self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
-        self.outlier_z = None if outlier_z is None else (check_positive("outlier_z", outlier_z, allow_zero=True) or None)
+        self.outlier_z = check_outlier_z(outlier_z)
         self.filter = None
         self.hyper = None
 

@@ -23,13 +23,18 @@ import scipy.linalg.lapack
 from ..kernels import se_kernel
 from .base import DEFAULT_MEMORY_LIMIT, check_length_scales, check_memory, check_positive
 
-__all__ = ["RGPCFilter", "KALMAN_UPDATES", "check_kalman_update"]
+__all__ = ["RGPCFilter", "KALMAN_UPDATES", "check_kalman_update", "check_outlier_z"]
 
 _dpotrs = scipy.linalg.lapack.dpotrs  # Cholesky solve
 _dger = scipy.linalg.blas.dger        # in-place rank-one update A += alpha x y^T
 
 #: The forms of the Kalman update of :class:`RGPCFilter` (its ``kalman_update`` setting).
 KALMAN_UPDATES = ("rank_one", "filterpy")
+
+
+def check_outlier_z(value):
+    """The outlier_z setting: a z-score > 0, or None for off (None or 0)."""
+    return None if value is None else (check_positive("outlier_z", value, allow_zero=True) or None)
 
 
 def check_kalman_update(value) -> str:
@@ -186,7 +191,7 @@ class RGPCFilter:
         self.symmetrize_every = int(symmetrize_every)
         self.kalman_update = check_kalman_update(kalman_update)
         self.response_lag = check_positive("response_lag", response_lag, allow_zero=True)
-        self.outlier_z = None if outlier_z is None else (check_positive("outlier_z", outlier_z, allow_zero=True) or None)
+        self.outlier_z = check_outlier_z(outlier_z)
         self.kf = None
         self.L = None  # Cholesky factor of K(X,X) + jitter I, made at the first reset()
 
@@ -229,7 +234,7 @@ class RGPCFilter:
         self.z_score = 0.0  # |residual| / predictive sd of the last measurement (with outlier_z)
         self.R_inflation = 1.0  # the factor its R was multiplied by
         self.n_inflated = 0  # measurements whose R was inflated since reset()
-        self._prev = None  # (t, y, J, B, z) of the previous measurement (J, B low-passed with response_lag)
+        self._prev = None  # (t, y, J, B) of the previous measurement (J, B low-passed with response_lag)
 
     # -- inference (eqs 63-65) -------------------------------------------
     def interpolate(self, u):
@@ -256,7 +261,10 @@ class RGPCFilter:
         """Posterior mean and variance of f(u): eqs 64 and 65,
         mu_p = m + J (mu - m), C_p = B + J C J^T."""
         self._require_reset()
-        J, B = self.interpolate(u)
+        return self._posterior(*self.interpolate(u))
+
+    def _posterior(self, J, B):
+        """(mu_p, C_p) for the row J and its B (eqs 64, 65)."""
         x = self.kf.x[:, 0]
         mean = self.prior_mean + float(J @ (x - self.prior_mean))          # eq 64
         var = B + float(J @ self.kf.P @ J)                                  # eq 65
@@ -377,7 +385,7 @@ class RGPCFilter:
         m = self.prior_mean
         if self._prev is None:
             return y - m + m * J.sum(), J, self.noise_var + B, 0.0, J, B
-        t_prev, y_prev, J_prev, B_prev, _ = self._prev
+        t_prev, y_prev, J_prev, B_prev = self._prev
         h_t = (t - t_prev) if t is not None else self.dt
         if not h_t > 0:
             raise ValueError(f"t: measurements must move forward in time, got {t!r} after {t_prev:g}")
@@ -402,11 +410,11 @@ class RGPCFilter:
         if t is None:
             t = 0.0 if self._prev is None else self._prev[0] + self.dt
         z, h, R, psi, J, B = self.measurement(t, u, y)
-        z_score = 0.0
         if self.outlier_z is not None:
-            z_score = self._z_score(y, J, B)
-            # the differenced measurement holds y_(k-1) too: the larger of the two counts
-            worst = z_score if self._prev is None or self.white_noise else max(z_score, self._prev[4])
+            mean, var = self._posterior(J, B)
+            z_score = abs(y - mean) / math.sqrt(var + self.noise_var)
+            # the differenced measurement holds y_(k-1) too: the larger of the two z counts
+            worst = z_score if self.white_noise else max(z_score, self.z_score)
             self.R_inflation = (worst / self.outlier_z) ** 2 if worst > self.outlier_z else 1.0
             if self.R_inflation > 1.0:
                 R *= self.R_inflation
@@ -417,12 +425,4 @@ class RGPCFilter:
         else:
             self.update_filterpy(z, h, R)
         self.psi = psi
-        self._prev = (float(t), y, J, B, z_score)
-
-    def _z_score(self, y, J, B) -> float:
-        """|y - mu_p| / sqrt(C_p + noise_var) for the row J (eqs 64, 65) before the update."""
-        x = self.kf.x[:, 0]
-        m = self.prior_mean
-        residual = y - m - float(J @ (x - m))
-        var = B + float(J @ (self.kf.P @ J)) + self.noise_var
-        return abs(residual) / math.sqrt(var)
+        self._prev = (float(t), y, J, B)
