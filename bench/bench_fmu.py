@@ -21,7 +21,10 @@ input modes do different solver work; each method is compared with the C
 driver run in its own input mode.
 
 Wall times are of the stepping loop alone (instantiation and initialisation
-excluded), except for ``simulate_fmu``, which is timed as a whole call.
+excluded), except for ``simulate_fmu``, which is timed as a whole call.  The
+methods of one input mode run ``--repeats`` times (default 5) round by round
+and each is reported by its fastest run: the machines are shared, and noise
+only ever adds time.
 At the end the final x, z and Phi of every method are compared with the C
 driver's (inputs not set) to within 1e-6.
 
@@ -31,16 +34,18 @@ run once through ``run_episode`` (timed: the closed loop with its Python
 controller), recording every input vector and the flow derivatives the
 episode gives before it (fmi2SetRealInputDerivatives); ``FMUPlant.step(dt,
 u_k)`` and the C driver (``--replay``, ``--derivatives``) then replay both
-with the scenario's plant parameters.  The closed loop is set against a bare ``FMU2Slave``
+with the scenario's plant parameters; the timed closed loop is the same
+episode on a plain ``FMUPlant``.  The closed loop is set against a bare ``FMU2Slave``
 doStep+getReal loop over the same FMU and parameters with constant inputs for
 the same simulated time (issue 16: at most 2.5x, and at most 8 right-hand
 sides per control step).
 
-Usage:  python bench/bench_fmu.py [--seconds 3000] [--dt 0.025] [--episode-seconds 300]
+Usage:  python bench/bench_fmu.py [--seconds 3000] [--dt 0.025] [--episode-seconds 300] [--repeats 5]
 """
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import pathlib
 import subprocess
@@ -164,21 +169,34 @@ class RecordingPlant:
         return y
 
 
-def run_closed_loop(fmu_path, scenario, seconds):
-    """One closed-loop episode (timed by run_episode), its inputs and plant parameters."""
+def episode_config(scenario, seconds):
     sc = load_scenario(SCENARIOS / f"{scenario}.toml", assignments=[f"duration={seconds:g}"])
     config = sc.episode_config()
     config.trace_every = 0
+    return config
+
+
+def record_closed_loop(fmu_path, scenario, seconds):
+    """One closed-loop episode's inputs, input derivatives and solver
+    statistics (untimed: the recording costs time), with its plant parameters."""
+    config = episode_config(scenario, seconds)
     with FMUPlant(fmu_path, BAT_INPUTS, plant_outputs((*CHECKED, *STATS))) as plant:
         rec = RecordingPlant(plant)
         result = run_episode(rec, config)
-        final = dict(zip(plant.output_names, plant.read()))
     if not result.ok:
         sys.exit(f"{scenario}: the closed-loop episode failed: {result.reason}")
-    mode = f"{scenario} episode"
-    res = Result("closed loop run_episode", mode, result.wall_seconds, float(np.mean(rec.steps)),
-                 float(np.mean(rec.rhs)), {n: float(final[n]) for n in CHECKED})
-    return res, np.array(rec.inputs), rec.derivative_names, dict(config.plant), config.dt
+    stats = float(np.mean(rec.steps)), float(np.mean(rec.rhs))
+    return np.array(rec.inputs), rec.derivative_names, dict(config.plant), config.dt, stats
+
+
+def run_closed_loop(fmu_path, scenario, seconds, stats) -> Result:
+    """The same closed-loop episode on a plain FMUPlant, timed by run_episode."""
+    config = episode_config(scenario, seconds)
+    with FMUPlant(fmu_path, BAT_INPUTS, plant_outputs((*CHECKED, *STATS))) as plant:
+        result = run_episode(plant, config)
+        final = dict(zip(plant.output_names, plant.read()))
+    return Result("closed loop run_episode", f"{scenario} episode", result.wall_seconds, *stats,
+                  {n: float(final[n]) for n in CHECKED})
 
 
 def run_plant_replay(fmu_path, parameters, rows, derivative_names, dt, mode) -> Result:
@@ -190,7 +208,7 @@ def run_plant_replay(fmu_path, parameters, rows, derivative_names, dt, mode) -> 
         plant.reset(parameters)
         step = plant.step
         set_derivatives = plant.input_derivatives(derivative_names, 2) if derivative_names else None
-        inputs, derivatives = rows[:, :n_in], rows[:, n_in:]
+        inputs, derivatives = rows[:, :n_in].tolist(), rows[:, n_in:].tolist()  # as the episode gives them
         t0 = time.perf_counter()
         for k, u in enumerate(inputs):
             if set_derivatives is not None:
@@ -261,6 +279,23 @@ def run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs, replay
                   data["mean_cvode_rhs_evals"], _final(data["final"]))
 
 
+# -- rounds ------------------------------------------------------------------------
+
+def fastest(methods, repeats):
+    """Each method run ``repeats`` times, round by round (so that a noisy
+    spell of the machine hits every method alike), as its fastest run; the
+    runs of one method must end in the same state."""
+    runs = [[] for _ in methods]
+    for _ in range(max(repeats, 1)):
+        for method, kept in zip(methods, runs):
+            kept.append(method())
+    best = []
+    for kept in runs:
+        assert all(r.final == kept[0].final for r in kept), f"{kept[0].method}: the repeats ended apart"
+        best.append(min(kept, key=lambda r: r.wall))
+    return best
+
+
 # -- report ------------------------------------------------------------------------
 
 CONSTANT = "fmpy loop, constant u"  # the bare loop the closed loop is judged against
@@ -324,6 +359,8 @@ def main(argv=None):
     parser.add_argument("--dt", type=float, default=0.025, help="communication step [s] (default 0.025)")
     parser.add_argument("--episode-seconds", type=float, default=300.0,
                         help="length of each recorded closed-loop episode [s] (default 300)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="rounds over each input mode's methods; the fastest of each is reported (default 5)")
     args = parser.parse_args(argv)
 
     fmu_path = build_fmu("bat")
@@ -335,28 +372,32 @@ def main(argv=None):
         tmp = pathlib.Path(tmp)
         unzip_dir = extract(str(fmu_path), str(tmp / "fmu"))
         exe = compile_driver(tmp)
-        results = [
-            run_driver(exe, md, unzip_dir, input_values, args.seconds, args.dt, set_inputs=False),
-            run_simulate_fmu(fmu_path, args.seconds, args.dt),
-            run_fmu2slave(md, unzip_dir, args.seconds, args.dt),
-            run_plant(fmu_path, input_values, args.seconds, args.dt, set_inputs=False),
-            run_driver(exe, md, unzip_dir, input_values, args.seconds, args.dt, set_inputs=True),
-            run_plant(fmu_path, input_values, args.seconds, args.dt, set_inputs=True),
-        ]
+        seconds, dt = args.seconds, args.dt
+        blocks = [[  # the methods of one input mode, timed round by round
+            lambda: run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs=False),
+            lambda: run_simulate_fmu(fmu_path, seconds, dt),
+            lambda: run_fmu2slave(md, unzip_dir, seconds, dt),
+            lambda: run_plant(fmu_path, input_values, seconds, dt, set_inputs=False),
+        ], [
+            lambda: run_driver(exe, md, unzip_dir, input_values, seconds, dt, set_inputs=True),
+            lambda: run_plant(fmu_path, input_values, seconds, dt, set_inputs=True),
+        ]]
         for scenario in EPISODES:
-            closed, rows, derivative_names, parameters, dt = run_closed_loop(fmu_path, scenario,
-                                                                             args.episode_seconds)
-            mode = closed.inputs
+            rows, derivative_names, parameters, step, stats = record_closed_loop(fmu_path, scenario,
+                                                                                 args.episode_seconds)
+            mode = f"{scenario} episode"
             replay = tmp / f"{scenario}_inputs.txt"
             np.savetxt(replay, rows, fmt="%.17g")  # the driver reads them back exactly
-            span = len(rows) * dt
-            results += [
-                closed,
-                run_fmu2slave(md, unzip_dir, span, dt, parameters, label=CONSTANT, mode=mode),
-                run_plant_replay(fmu_path, parameters, rows, derivative_names, dt, mode),
-                run_driver(exe, md, unzip_dir, input_values, span, dt, set_inputs=False, replay=replay,
-                           parameters=parameters, mode=mode, derivative_names=derivative_names),
-            ]
+            span = len(rows) * step
+            blocks.append([
+                functools.partial(run_closed_loop, fmu_path, scenario, args.episode_seconds, stats),
+                functools.partial(run_fmu2slave, md, unzip_dir, span, step, parameters, label=CONSTANT, mode=mode),
+                functools.partial(run_plant_replay, fmu_path, parameters, rows, derivative_names, step, mode),
+                functools.partial(run_driver, exe, md, unzip_dir, input_values, span, step, set_inputs=False,
+                                  replay=replay, parameters=parameters, mode=mode, derivative_names=derivative_names),
+            ])
+        results = [fastest(block, args.repeats) for block in blocks]
+        results = [r for block in results for r in block]
     # in the table the C driver closes each input-mode block
     order = ["fmpy.simulate_fmu", "fmpy FMU2Slave loop", "FMUPlant.step(dt)", "C driver",
              "FMUPlant.step(dt, u)", "C driver --set-inputs",

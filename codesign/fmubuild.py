@@ -30,7 +30,8 @@ from dataclasses import dataclass
 from .bundled import fmu_sources
 from .errors import ToolchainError
 
-__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver"]
+__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver", "find_compiler",
+           "cache_root"]
 
 log = logging.getLogger(__name__)
 
@@ -98,7 +99,8 @@ def source_hash(src: pathlib.Path) -> str:
     return digest.hexdigest()[:16]
 
 
-def _find_compiler():
+def find_compiler():
+    """The C compiler: $CC, cc, gcc or clang (the first on PATH), or None."""
     for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if name and shutil.which(name):
             return shutil.which(name)
@@ -117,7 +119,7 @@ def check_toolchain():
     missing = []
     if not shutil.which("cmake"):
         missing.append(("CMake", INSTALL_HINT["cmake"]))
-    if not _find_compiler():
+    if not find_compiler():
         missing.append(("a C compiler", INSTALL_HINT["compiler"]))
     if not _sundials_found():
         missing.append(("SUNDIALS CVODE static libraries and headers", INSTALL_HINT["sundials"]))
@@ -175,7 +177,7 @@ def _build(src: pathlib.Path, target_dir: pathlib.Path, model: str, target: str 
     with tempfile.TemporaryDirectory(prefix="codesign-build-") as tmp:
         configure = ["cmake", "-S", str(src), "-B", tmp, f"-DFMI_INCLUDE_DIR={fmi_include_dir()}",
                      "-DCMAKE_BUILD_TYPE=Release"]
-        compiler = _find_compiler()
+        compiler = find_compiler()
         if compiler:
             configure.append(f"-DCMAKE_C_COMPILER={compiler}")
         for cmd in (configure, ["cmake", "--build", tmp, "--target", target, "--parallel", "2"]):

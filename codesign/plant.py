@@ -8,7 +8,8 @@ FMI 2.0 and FMI 3.0 FMUs are supported, through either interface:
 * co-simulation: each step makes one set, one doStep and one get call on
   the raw library functions (fmi2SetReal/fmi2DoStep/fmi2GetReal, or
   fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64) through preallocated ctypes
-  buffers;
+  buffers; for FMI 2.0 all three in one call of the compiled step of
+  :mod:`codesign.stepper` where it can be built;
 * model exchange: the FMU's equations are integrated by SUNDIALS CVODE
   (fmpy's bindings, :class:`fmpy.sundials.CVodeSolver`), restarted at each
   communication point (the inputs are held over the step) and after every
@@ -44,6 +45,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from . import stepper
 from .errors import FMUError, SimulationError
 from .modeldesc import FLOAT64_TYPES, FLOAT_TYPES, INTEGER_TYPES, VariableRef, describe_fmu
 
@@ -191,6 +193,12 @@ def _start_elements(info):
         values = [float(t in ("true", "1")) if info.type == "Boolean" else float(t) for t in text]
         return values * (info.size // len(values))
     return (0.0,) * info.size
+
+
+def _unconverted(function):
+    """A library function called without ctypes' argument conversion: its
+    arguments must be ctypes objects of the C types (it returns a C int)."""
+    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
 
 
 class _NoInput:
@@ -355,15 +363,26 @@ class FMUPlant:
         finally:
             with contextlib.suppress(OSError):  # fmpy changes into the binary's folder and, if loading fails, stays
                 os.chdir(cwd)
-        # the hot path: raw library calls with their arguments bound once
-        n_in, n_out = len(self._in_vr), len(self._out_vr)
-        v_in, v_out = len(self._in_val), len(self._out_val)
+        # the hot path: the library's functions without ctypes' argument conversion (about 1.5 us less per
+        # call), their arguments bound once; for FMI 2.0 co-simulation one compiled call per step if it can be
+        c = ctypes.c_void_p(self._c)
+        n_in, n_out = ctypes.c_size_t(len(self._in_vr)), ctypes.c_size_t(len(self._out_vr))
+        v_in, v_out = ctypes.c_size_t(len(self._in_val)), ctypes.c_size_t(len(self._out_val))
+        set_real, get_real = _unconverted(self._set_real), _unconverted(self._get_real)
         if self.fmi_version == 3:
-            self._set_inputs = functools.partial(self._set_real, self._c, self._in_vr, n_in, self._in_val, v_in)
-            self._get_outputs = functools.partial(self._get_real, self._c, self._out_vr, n_out, self._out_val, v_out)
+            self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val, v_in)
+            self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val, v_out)
         else:
-            self._set_inputs = functools.partial(self._set_real, self._c, self._in_vr, n_in, self._in_val)
-            self._get_outputs = functools.partial(self._get_real, self._c, self._out_vr, n_out, self._out_val)
+            self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val)
+            self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val)
+            if self.interface == "co_simulation":
+                self._do_step = functools.partial(_unconverted(self._do_step), c)
+        self._fused = None
+        if self.fmi_version == 2 and self.interface == "co_simulation" and self._plain_io:
+            self._fused = stepper.bind_fmi2(self._fmu.dll, self._c, self._in_vr, self._in_val, self._out_vr,
+                                            self._out_val)
+            if self._fused is not None:
+                self.step = self._step_fused
 
     def _element(self):
         md = self.model_description
@@ -614,14 +633,18 @@ class FMUPlant:
         view = np.ctypeslib.as_array(buffer)
         scale = np.repeat([r.unit.scale for r in refs], order)  # a derivative has no offset
         plain = bool(np.all(scale == 1.0))
-        call = functools.partial(self._fmu.dll.fmi2SetRealInputDerivatives, self._c, vrs, n, orders, buffer)
+        call = functools.partial(_unconverted(self._fmu.dll.fmi2SetRealInputDerivatives), ctypes.c_void_p(self._c),
+                                 vrs, ctypes.c_size_t(n), orders, buffer)
         check = self._check
 
         def set_derivatives(values):
-            if plain:
-                view[:] = values
-            else:
+            if not plain:
                 np.multiply(values, scale, out=view)
+            else:
+                try:
+                    buffer[:] = values  # a tuple or list straight into the ctypes buffer: cheaper than the view
+                except (TypeError, ValueError):
+                    view[:] = values
             check("fmi2SetRealInputDerivatives", call())
 
         return set_derivatives
@@ -630,12 +653,32 @@ class FMUPlant:
         """Sets the inputs, advances by dt and returns the outputs (a view into
         the output buffer, overwritten by the next step)."""
         if inputs is not None:
-            try:
-                self._in_val[:] = inputs  # straight into the ctypes buffer: cheaper than the array view
-            except (TypeError, ValueError):  # numpy integers, a broadcast scalar
-                self._inputs[:] = inputs
+            self._fill_inputs(inputs)
             self._check(self._set_name, self._set_inputs())
         return self._do_step_and_read(dt)
+
+    def _fill_inputs(self, inputs):
+        try:
+            self._in_val[:] = inputs  # straight into the ctypes buffer: cheaper than the array view
+        except (TypeError, ValueError):  # numpy integers, a broadcast scalar
+            self._inputs[:] = inputs
+
+    def _step_fused(self, dt: float, inputs=None) -> np.ndarray:
+        """step() in one call of the compiled step (codesign.stepper)."""
+        if inputs is not None:
+            self._fill_inputs(inputs)
+        code = self._fused(self.time, dt, inputs is not None)
+        if code:
+            self._fused_failed(code, dt)
+        self.time += dt
+        return self._outputs
+
+    def _fused_failed(self, code, dt):
+        call, function, status = stepper.call_name(code)
+        if call == stepper.NOT_FINITE:
+            self.time += dt
+            self._not_finite(self._outputs, dt)
+        self._check(function, status)
 
     def _do_step_and_read(self, dt):
         """One co-simulation step from self.time, then the outputs (checked finite)."""
@@ -643,7 +686,7 @@ class FMUPlant:
             self._last_successful_time.value = self.time  # in case the FMU leaves it unset
             self._check("fmi3DoStep", self._do_step(self._c, self.time, dt, True, *self._step_outputs))
         else:
-            self._check("fmi2DoStep", self._do_step(self._c, ctypes.c_double(self.time), ctypes.c_double(dt), 1))
+            self._check("fmi2DoStep", self._do_step(ctypes.c_double(self.time), ctypes.c_double(dt), 1))
         self.time += dt
         out = self.read()
         if not math.isfinite(sum(out.tolist())):  # a sum of floats is finite when all are (cheap per step)

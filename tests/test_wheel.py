@@ -34,6 +34,7 @@ def test_the_wheel_holds_the_bundled_sources_scenarios_and_report_data(wheel):
     for scenario in REPO.joinpath("scenarios").glob("*.toml"):
         assert f"codesign/bundled/scenarios/{scenario.name}" in names
     assert "codesign/bundled/studies/d_pareto/pareto.md" in names
+    assert "codesign/stepper.c" in names
     assert not [n for n in names if n.startswith(("tests/", "bench/", "docs/", "fmus/", "scenarios/"))]
 
 
@@ -54,6 +55,15 @@ def test_build_fmu_builds_from_the_packaged_sources_under_the_checkouts_key(whee
     assert path.is_relative_to(pathlib.Path(env["CODESIGN_CACHE"]))
     # the key is the sources' hash: an installed copy and a checkout of the same sources share builds
     assert path.parent.name == f"bat-{fmubuild.source_hash(REPO / 'fmus' / 'bat')}"
+
+
+def test_the_installed_copy_compiles_its_fmu_step_into_the_cache(wheel):
+    _, bin_dir, work, env = wheel
+    out = run([bin_dir / "python", "-c", "from codesign import stepper; lib = stepper.library(); "
+               "print(stepper.SOURCE); print(lib._name)"], work, env).stdout.split()
+    source, library = (pathlib.Path(line) for line in out[-2:])
+    assert source.is_file() and source.resolve().is_relative_to(bin_dir.parent.resolve())
+    assert library.is_file() and library.is_relative_to(pathlib.Path(env["CODESIGN_CACHE"]))
 
 
 def test_scenarios_lists_every_bundled_scenario_with_its_description(wheel):
