@@ -99,7 +99,11 @@ def library():
     try:
         if not target.is_file():
             _build(compiler, target)
-        lib = ctypes.CDLL(str(target))
+        try:
+            lib = ctypes.CDLL(str(target))
+        except OSError:  # a damaged cache entry: built again, once
+            _build(compiler, target)
+            lib = ctypes.CDLL(str(target))
     except OSError as exc:
         log.warning("the compiled FMU step is not available (%s); stepping through ctypes call by call", exc)
         return None

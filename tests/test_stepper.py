@@ -2,6 +2,8 @@
 made one by one through ctypes: the same outputs bit for bit, the same
 failures, and a plant that still runs where the library cannot be built."""
 import logging
+import os
+import subprocess
 import sys
 
 import numpy as np
@@ -96,6 +98,17 @@ def test_the_library_is_built_once_into_the_cache_and_reused(tmp_path, monkeypat
         assert stepper.library() is not None and built[0].stat().st_mtime_ns == stamp
     finally:
         stepper.library.cache_clear()
+
+
+def test_a_damaged_library_in_the_cache_is_built_again(tmp_path):
+    env = {**os.environ, "CODESIGN_CACHE": str(tmp_path)}
+    load = [sys.executable, "-c", "from codesign import stepper; assert stepper.library() is not None"]
+    subprocess.run(load, env=env, check=True)  # a process of its own: this one keeps what it loaded mapped
+    built = next(tmp_path.glob("stepper/*/libcodesign_stepper.so"))
+    built.unlink()
+    built.write_bytes(b"not a shared library")  # a copy cut short, a full disk
+    subprocess.run(load, env=env, check=True)
+    assert built.read_bytes()[:4] == b"\x7fELF"
 
 
 @pytest.mark.parametrize("setting", ["no compiler", "a compiler that fails", "switched off"])
