@@ -22,7 +22,7 @@ import numpy as np
 
 from .bundled import recorded_pareto
 from .replay import (CaseTrace, InnerTrace, OuterIteration, ReplayError, confirmation_trace, inner_record,
-                     replay_noise_model, replay_outer, trace_comparison, trace_inner)
+                     kept_batch_design, replay_noise_model, replay_outer, trace_comparison, trace_inner)
 from .rundir import StudyRun
 
 __all__ = ["FigureError", "FigureInfo", "read_pareto", "plot_response_surfaces", "plot_inner_exploration",
@@ -808,7 +808,9 @@ def _draw_traces(run, inner, cases, save, attempt, say):
     parts = ["Every plant input and output the episodes exchange with the FMU (the scenario's names; values in "
              "the plant's internal units, SI unless a unit is typed) against time, one row per signal."]
     if confirmation is not None:
-        parts.append(("Left" if cases else "The episode") + ": the confirmation episode at the final design.")
+        what = ("the batch episode of the design the study kept (it beat the confirmation at the perceived "
+                "optimum)" if kept_batch_design(run) else "the confirmation episode at the final design")
+        parts.append(("Left" if cases else "The episode") + f": {what}.")
     if cases:
         parts.append(("Right" if confirmation is not None else "The episodes")
                      + ": the Table 16 designs at fixed parameters, overlaid.")

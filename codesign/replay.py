@@ -8,7 +8,8 @@ outer loop's decisions and the episodes behind the figures.
   streams): the response surface and the reduced space after every
   iteration.
 - :func:`trace_inner` reruns one adaptive episode of the store (the
-  confirmation, deterministic) with a recorder around its adapter (the
+  confirmation, or the batch episode whose design the study kept instead;
+  deterministic) with a recorder around its adapter (the
   episode's ``wrap_adapter`` hook): the commanded parameters, J_inst, and the
   adapter's mean, variance and reduced mask over time.
 - :func:`trace_comparison` reruns the Table 16 episodes
@@ -38,7 +39,7 @@ from .study import comparison_cases, episode_config, outer_strategy, tell_result
 from .units import internal_unit
 
 __all__ = ["ReplayError", "OuterIteration", "InnerTrace", "CaseTrace", "replay_outer", "trace_inner",
-           "trace_comparison", "confirmation_trace", "replay_noise_model", "inner_record"]
+           "trace_comparison", "confirmation_trace", "replay_noise_model", "inner_record", "kept_batch_design"]
 
 log = logging.getLogger(__name__)
 
@@ -375,11 +376,19 @@ def _rerunnable(run):
     return run.scenario
 
 
+def kept_batch_design(run: StudyRun) -> bool:
+    """True when the study's answer is its best batch design, not the
+    perceived optimum its confirmation flew (result.json's
+    ``best["design_source"] == "observed"``)."""
+    return ((run.result or {}).get("best") or {}).get("design_source") == "observed"
+
+
 def inner_record(run: StudyRun):
     """The episode :func:`trace_inner` reruns by default: the successful
-    confirmation episode, else the best successful batch episode (None)."""
+    confirmation episode, else (or when the study kept its best batch
+    design instead) the best successful batch episode (None)."""
     confirm = [r for r in run.episodes_of("confirm") if r.ok]
-    if confirm:
+    if confirm and not kept_batch_design(run):
         return confirm[0]
     ok = [r for r in run.episodes_of("batch") if r.ok]
     if not ok:
@@ -494,17 +503,18 @@ def confirmation_trace(run: StudyRun, inner: InnerTrace | None = None, trace_eve
     no second rerun) when given, else the stored confirmation episode rerun
     (adaptive with its seed when the study has an inner loop)."""
     scenario = _rerunnable(run)
-    label = "confirmation episode" + (" (adaptive)" if scenario.adapter is not None else "")
+    kept = kept_batch_design(run)
+    label = (("batch episode kept" if kept else "confirmation episode")
+             + (" (adaptive)" if scenario.adapter is not None else ""))
     design_units = {n: u[0] for n, u in zip(scenario.design.names, scenario.design.units)}
-    if inner is not None and inner.role == "confirm":
+    if inner is not None and inner.role == ("batch" if kept else "confirm"):
         units = {**design_units, **dict(zip(inner.names, inner.units))}
         return CaseTrace(label, dict(inner.design), dict(zip(inner.names, (float(v) for v in inner.best))),
                          inner.trace_names, inner.trace, inner.window, (), inner.objective, inner.J, inner.stored_J,
                          units, inner.inputs, inner.outputs, inner.signal_units)
-    confirm = [r for r in run.episodes_of("confirm") if r.ok]
-    if not confirm:
+    record = inner_record(run)
+    if record is None or record.role != ("batch" if kept else "confirm"):
         raise ReplayError("no successful confirmation episode in the store to rerun")
-    record = confirm[0]
     config = episode_config(scenario, record.design, record.seed)
     config.trace_every = int(trace_every)
     result = run_episode_on(str(scenario.fmu_path()), config)

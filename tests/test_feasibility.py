@@ -119,12 +119,18 @@ def test_feasibility_weighting_keeps_the_batch_out_of_a_known_failure_region():
         local_penalisation_batch(gp, C, 2, "min", 0.0, log_weight=np.zeros(3))
 
 
-def synthetic_loop(seed, feasibility, iterations=4, batch=6, acquisition="variance"):
+def synthetic_loop(seed, feasibility, iterations=4, batch=6, acquisition="variance", batch_above=0.0, seen=None):
     cs = grid()
-    strategy = make_strategy("gp_bo", cs, "min", feasibility=feasibility, acquisition=acquisition, restarts=1)
-    failed = 0
+    strategy = make_strategy("gp_bo", cs, "min", feasibility=feasibility, acquisition=acquisition, restarts=1,
+                             batch_above=batch_above)
+    failed, run = 0, np.zeros(len(cs.points), bool)
     for it in range(iterations):
+        P = strategy.feasibility(cs.points)  # P(success) at every candidate when the batch is proposed
         X = strategy.propose(batch, np.random.default_rng([seed, it, 0]))
+        chosen = [int(np.argmin(((cs.points - x) ** 2).sum(axis=1))) for x in X]
+        if seen is not None and P is not None:
+            seen.append((P, chosen, cs.mask & ~run))  # a batch takes designs not yet run
+        run[chosen] = True
         ok = succeeds(X)
         failed += int((~ok).sum())
         strategy.exclude(X[~ok])
@@ -153,6 +159,23 @@ def test_a_failure_aware_loop_spends_fewer_failed_episodes_and_keeps_the_feasibl
     assert sum(with_model) <= 0.85 * sum(without), (with_model, without)
 
 
+def test_a_batch_above_a_probability_takes_only_designs_likely_to_succeed_and_fails_less():
+    above, weighted = [], []
+    for seed in range(4):
+        seen = []
+        above.append(synthetic_loop(seed, True, batch_above=0.5, seen=seen)[2])
+        weighted.append(synthetic_loop(seed, True)[2])
+        assert seen, seed
+        for P, chosen, open_designs in seen:
+            pool = np.flatnonzero(open_designs)
+            if (P[pool] >= 0.5).sum() >= len(chosen):
+                assert (P[chosen] >= 0.5).all(), seed
+            else:  # too few likely ones: the most likely of the reduced space
+                assert P[chosen].min() >= np.sort(P[pool])[-len(chosen)], seed
+    assert all(a <= b for a, b in zip(above, weighted)), (above, weighted)
+    assert sum(above) <= 0.75 * sum(weighted), (above, weighted)  # measured 36 against 61
+
+
 def test_without_failures_the_model_changes_nothing():
     runs = []
     for feasibility in (True, False):
@@ -173,6 +196,7 @@ def test_without_failures_the_model_changes_nothing():
 
 def test_feasibility_settings_are_checked():
     for name, value, word in (("infeasible_below", 0.5, "infeasible_below"), ("feasibility", 1, "feasibility"),
+                              ("batch_above", 1.5, "batch_above"), ("batch_above", "half", "batch_above"),
                               ("initial_design", "sobol", "initial_design"), ("initial_starts", 0, "initial_starts")):
         with pytest.raises(ValueError, match=word):
             make_strategy("gp_bo", grid(), "min", **{name: value})

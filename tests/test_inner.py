@@ -795,6 +795,75 @@ def test_a_guard_keeps_the_adaptation_out_of_the_region_it_would_explore(cls, se
     assert ad.best()[0] <= limit and abs(ad.best()[0] - 7.0) <= 2.0
 
 
+@pytest.mark.parametrize("cone", [45.0, 30.0, 0.0])
+def test_a_guard_leaves_out_the_cone_beyond_the_commanded_point_as_seen_from_the_optimum(cone):
+    """avoid() against its reference form: the grid points nearest u_c and
+    the target, and every grid point x != u_c with angle(x - u_c, u_c - p*)
+    <= cone, where p* is the perceived optimum."""
+    ad = RGPAdapter(["a", "b"], [0.0, 0.0], [1.0, 1.0], "max", 0.1, points_per_dim=11, length_scale=0.3,
+                    signal_var=1.0, noise_var=1e-3, average_window=0.1, guard_cone=cone)
+    ad.reset([0.2, 0.3])
+    node = lambda p: int(np.argmin(((ad.X - p) ** 2).sum(axis=1)))  # noqa: E731
+    at_optimum = node([0.2, 0.3])
+    ad._has_estimate, ad._best_index = (lambda: True), (lambda: at_optimum)  # the perceived optimum p*
+    optimum = ad.X[at_optimum]
+    ad.u_c = [0.53, 0.61]  # on its way to a target, where the guard trips
+    ad.target = node([0.9, 0.8])
+    before = ad.mask.copy()
+    ad.avoid(5.0)
+    expected = set()
+    for u in ([0.53, 0.61], [0.9, 0.8]):
+        expected.add(min(range(len(ad.X)), key=lambda i: math.dist(ad.X[i], u)))
+    direction = (0.53 - optimum[0], 0.61 - optimum[1])
+    for i, (a, b) in enumerate(ad.X.tolist()):
+        rel = (a - 0.53, b - 0.61)
+        dist = math.hypot(*rel)
+        if cone > 0 and dist > 0 and (rel[0] * direction[0] + rel[1] * direction[1]) >= (
+                math.cos(math.radians(cone)) * dist * math.hypot(*direction)):
+            expected.add(i)
+    assert set(np.flatnonzero(before & ~ad.mask).tolist()) == expected
+    assert ad.mask_changes == len(expected) and ad.guard_events == 1
+    assert ad.mask[at_optimum]  # the optimum it retreats to stays
+    if cone == 45.0:
+        assert len(expected) > 20  # a wedge of the square, not two points
+        assert not ad.mask[node([1.0, 1.0])] and ad.mask[node([1.0, 0.0])]
+
+
+def test_the_guard_cone_is_checked():
+    for value, word in ((90.0, "below 90"), (-1.0, "guard_cone"), ("wide", "guard_cone")):
+        with pytest.raises(ValueError, match=word):
+            RGPAdapter(["a"], [0.0], [1.0], guard_cone=value)
+        with pytest.raises(ValueError, match=word):
+            EntropyDoE(["a"], [0.0], [1.0], guard_cone=value)
+
+
+def test_a_guard_cone_keeps_a_2d_adaptation_off_a_limit_it_would_otherwise_keep_meeting():
+    """A bowl whose maximum (0.55, 0.5) lies just inside a limit a + b <= 1.2 (the guard trips beyond
+    it), from the far corner: with the cone, a third of the trips and of the steps beyond the limit."""
+    def run(cone, seed):
+        ad = RGPAdapter(["a", "b"], [0.0, 0.0], [1.0, 1.0], "max", 0.1, points_per_dim=15, length_scale=0.25,
+                        signal_var=0.5, noise_var=1e-3, tau=0.2, max_rate=0.05, eps_R=0.02, min_time=100.0,
+                        guard_hold=3.0, guard_cone=cone)
+        ad.reset([0.1, 0.1])
+        rng = np.random.default_rng(seed)
+        beyond = 0
+        for k in range(6000):
+            t = 0.1 * k
+            p = ad.propose(t)
+            ad.observe(t + 0.1, p, 1.0 - (p[0] - 0.55) ** 2 - (p[1] - 0.5) ** 2 + 0.01 * rng.standard_normal())
+            if p[0] + p[1] > 1.2:
+                beyond += 1
+                ad.avoid(t + 0.1)
+            if ad.converged:
+                break
+        return ad.guard_events, beyond, ad.best()
+
+    for seed in range(3):
+        (events, beyond, best), (events0, beyond0, _) = run(45.0, seed), run(0.0, seed)
+        assert 3 * events < events0 and 3 * beyond < beyond0, (seed, events, events0, beyond, beyond0)  # 9 vs 57-59
+        assert best.sum() <= 1.2 and math.dist(best, (0.55, 0.5)) < 0.15
+
+
 def _lagged_plant_optimum(response_lag, seed, T=4.0):
     """Where RGP-C converges on a plant whose index follows f(p) through a
     first-order lag of T seconds (f's minimum at p = 0.6, a grid point)."""

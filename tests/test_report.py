@@ -102,6 +102,27 @@ def test_reruns_reproduce_the_stored_episodes(run_dir):
     assert all(c.reproduced for c in cases), [(c.J, c.stored_J) for c in cases]
 
 
+def test_a_study_that_kept_its_best_batch_design_has_that_episode_rerun_not_the_confirmation(run_dir, tmp_path):
+    """result.json of a study that kept a batch design (design_source "observed", study.py): the inner-loop
+    and trace figures rerun the best batch episode, which reproduces its stored J."""
+    from codesign import replay
+
+    kept = tmp_path / "kept"
+    shutil.copytree(run_dir, kept)
+    result = json.loads((kept / "result.json").read_text())
+    result["best"]["design_source"] = "observed"
+    (kept / "result.json").write_text(json.dumps(result))
+    run = _loaded(kept)
+    assert replay.kept_batch_design(run) and not replay.kept_batch_design(_loaded(run_dir))
+    batch = [r for r in run.episodes_of("batch") if r.ok]
+    best = min(batch, key=lambda r: r.J)  # the quick study minimises
+    assert replay.inner_record(run) == best
+    trace = replay.trace_inner(run)
+    assert trace.role == "batch" and trace.reproduced and trace.stored_J == best.J
+    case = replay.confirmation_trace(run, trace)
+    assert case.case == "batch episode kept (adaptive)" and case.stored_J == best.J
+
+
 def test_replayed_outer_loop_matches_the_stored_iterations(run_dir):
     from codesign import replay
 

@@ -31,6 +31,7 @@ __all__ = ["Adapter", "AdapterBase", "GridAdapter", "ParameterSpace", "DEFAULT_M
 log = logging.getLogger(__name__)
 
 DEFAULT_MEMORY_LIMIT = 2 * 1024 ** 3  # bytes (2 GiB)
+DEFAULT_GUARD_CONE = 45.0  # deg: the grid points a guard's avoid() leaves out beyond the commanded point
 
 
 @runtime_checkable
@@ -314,8 +315,12 @@ class GridAdapter(AdapterBase):
     ``_target_point()`` and ``_retreat(t)``.
     """
 
-    def _configure_grid(self, names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit) -> int:
+    def _configure_grid(self, names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit,
+                        guard_cone=DEFAULT_GUARD_CONE) -> int:
         d = self._configure(names, lower, upper, sense, dt, log_scale)
+        self.guard_cone = check_positive("guard_cone", guard_cone, allow_zero=True)
+        if self.guard_cone >= 90.0:
+            raise ValueError(f"guard_cone: a half-angle below 90 degrees, got {guard_cone!r}")
         self.memory_limit = check_positive("memory_limit", memory_limit)
         self.points_per_dim = check_points_per_dim(points_per_dim, d, self.memory_limit)
         self.X = regular_grid(self.points_per_dim, d)
@@ -469,27 +474,45 @@ class GridAdapter(AdapterBase):
         """A guard on the plant's outputs failed at the commanded parameters
         u_c on their way to the present target.  The grid points nearest both
         leave the reduced space (the plant is at its limit at u_c, and the
-        way to the target is unsafe; never the last point), and the law
-        heads for its perceived optimum for ``guard_hold`` seconds, during
+        way to the target is unsafe; never the last point), and so do those
+        beyond u_c as seen from the perceived optimum: within ``guard_cone``
+        degrees of the direction from the optimum to u_c, seen from u_c
+        (further out than where the plant reached its limit; 0: none).  The
+        law then heads for that optimum for ``guard_hold`` seconds, during
         which it neither selects a new target nor counts another avoid.  (A
         safety extension, not part of the dissertation.)"""
         self._require_reset()
         t = float(t)
         if self.converged or (self.t_avoid is not None and t - self.t_avoid < self.guard_hold):
             return
-        left_out = []
-        for u in (self.u_c, self._target_point()):
-            if u is None:
-                continue
-            nearest = int(np.argmin(((self.X - u) ** 2).sum(axis=1)))
-            if self.mask[nearest] and self.mask.sum() > 1:
-                self.mask[nearest] = False
-                self.mask_changes += 1
-                left_out.append(nearest)
+        u_c, target = self.u_c, self._target_point()
+        unsafe = np.zeros(self.s, dtype=bool)
+        for u in (u_c, target):
+            if u is not None:
+                unsafe[int(np.argmin(((self.X - u) ** 2).sum(axis=1)))] = True
+        if self.guard_cone > 0 and self._has_estimate():  # seen from the optimum the law retreats to
+            unsafe |= self._beyond(u_c, u_c - self.X[self._best_index()])
+        left_out = np.flatnonzero(unsafe & self.mask)
+        if len(left_out) >= self.mask.sum():  # never the last point: keep the one nearest u_c
+            keep = np.flatnonzero(self.mask)[np.argmin(((self.X[self.mask] - u_c) ** 2).sum(axis=1))]
+            left_out = left_out[left_out != keep]
+        self.mask[left_out] = False
+        self.mask_changes += len(left_out)
+        left_out = left_out.tolist()
         self.guard_events += 1
         self.t_avoid = t
         self._retreat(t)
-        log.info("guard at t = %.3f s: grid points %s left out; back to the perceived optimum", t, left_out)
+        log.info("guard at t = %.3f s: %d grid points left out %s; back to the perceived optimum", t, len(left_out),
+                 left_out[:8])
+
+    def _beyond(self, apex, direction) -> np.ndarray:
+        """The grid points within guard_cone degrees of direction, seen from apex (scaled)."""
+        length = float(np.linalg.norm(direction))
+        if length == 0.0:
+            return np.zeros(self.s, dtype=bool)
+        rel = self.X - apex
+        distance = np.linalg.norm(rel, axis=1)
+        return (distance > 0) & (rel @ direction >= math.cos(math.radians(self.guard_cone)) * distance * length)
 
     def retreating(self, t: float) -> bool:
         """True for guard_hold seconds after an avoid."""

@@ -38,7 +38,7 @@ from collections import deque
 
 import numpy as np
 
-from .base import DEFAULT_MEMORY_LIMIT, GridAdapter, check_positive
+from .base import DEFAULT_GUARD_CONE, DEFAULT_MEMORY_LIMIT, GridAdapter, check_positive
 
 __all__ = ["EntropyDoE", "quadratic_regressors", "linear_regressors"]
 
@@ -108,6 +108,11 @@ class EntropyDoE(GridAdapter):
         After :meth:`avoid`, seconds of heading for the perceived optimum
         before eq 56 selects again and before another avoid counts
         (default: tau_f).
+    guard_cone : float
+        Half-angle, degrees in the scaled space, of the cone beyond the
+        commanded point, as seen from the perceived optimum, whose grid
+        points :meth:`avoid` leaves out as well (default 45; 0: only the
+        nearest).
     log_scale : sequence of str
         Parameters whose grid is even in log p, not p (default none; see
         :class:`~codesign.inner.base.ParameterSpace`).
@@ -137,8 +142,9 @@ class EntropyDoE(GridAdapter):
     def __init__(self, names, lower, upper, sense="min", dt=0.025, *, points_per_dim=21, K=1.0, K_ent=0.02,
                  eps=1e-3, K_sel=100.0, T_d=1.0, tau_f=2.0, regressors="quadratic", rls_v0=1e4, K_rej=0.1,
                  reject_after=20.0, eps_R=0.01, min_fraction=0.05, flatness_scale=None, min_time=30.0,
-                 guard_hold=None, log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
-        d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit)
+                 guard_hold=None, guard_cone=DEFAULT_GUARD_CONE, log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
+        d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit,
+                                 guard_cone)
         self.K = check_positive("K", K)
         if self.K * self.dt > 1.0:
             raise ValueError(f"K: K dt = {self.K * self.dt:g} exceeds 1, the forward-Euler step of eq 55 would "

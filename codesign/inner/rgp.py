@@ -43,7 +43,7 @@ import scipy.special
 
 from ..kernels import se_kernel
 from ..sense import check_sense
-from .base import DEFAULT_MEMORY_LIMIT, GridAdapter, check_length_scales, check_positive
+from .base import DEFAULT_GUARD_CONE, DEFAULT_MEMORY_LIMIT, GridAdapter, check_length_scales, check_positive
 from .rgpc_filter import RGPCFilter, check_kalman_update, check_outlier_z
 
 __all__ = ["RGPAdapter", "optimum_moments_mc", "optimum_moments_independent", "fit_hyperparameters"]
@@ -296,6 +296,11 @@ class RGPAdapter(GridAdapter):
         After :meth:`avoid`, seconds of heading for the perceived optimum
         before eq 80 selects again and before another avoid counts
         (default: select_every).
+    guard_cone : float
+        Half-angle, degrees in the scaled space, of the cone beyond the
+        commanded point, as seen from the perceived optimum, whose grid
+        points :meth:`avoid` leaves out as well (default 45; 0: only the
+        nearest).
     log_scale : sequence of str
         Parameters whose grid is even in log p, not p (default none; see
         :class:`~codesign.inner.base.ParameterSpace`).
@@ -324,9 +329,11 @@ class RGPAdapter(GridAdapter):
                  signal_var=1.0, noise_var=0.01, tau=1.0, prior_mean=None, white_noise=False, K_sel=5.0,
                  max_rate=0.05, select_every=1.0, k_conf=1.96, eps_R=0.01, flatness_scale=None, min_time=None,
                  n_draws=4000, seed=0, hyper_window=None, hyper_max_points=300, average_window=None,
-                 guard_hold=None, jitter=1e-8, kalman_update="rank_one", response_lag=0.0, outlier_z=None,
+                 guard_hold=None, guard_cone=DEFAULT_GUARD_CONE, jitter=1e-8, kalman_update="rank_one",
+                 response_lag=0.0, outlier_z=None,
                  log_scale=(), memory_limit=DEFAULT_MEMORY_LIMIT):
-        d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit)
+        d = self._configure_grid(names, lower, upper, sense, dt, points_per_dim, log_scale, memory_limit,
+                                 guard_cone)
         self.length_scale = check_length_scales(length_scale, d)
         self.signal_var = check_positive("signal_var", signal_var)
         self.noise_var = check_positive("noise_var", noise_var)

@@ -350,8 +350,9 @@ class GPBatchBO(_OuterStrategy):
     Once an episode has failed (``feasibility`` on), update() also fits a
     :class:`FeasibilityClassifier` on the succeeded and failed designs: the
     acquisition is multiplied by P(success) (the batch of eq 44 maximises
-    g(alpha) P prod phi), p* is the best mean among candidates with P >= 0.5,
-    and the reduction also rejects candidates with P < ``infeasible_below``.
+    g(alpha) P prod phi; with ``batch_above``, over the candidates with P at
+    least that), p* is the best mean among candidates with P >= 0.5, and
+    the reduction also rejects candidates with P < ``infeasible_below``.
     Without a failed episode nothing of this runs: the decisions are those
     of the strategy without it.
 
@@ -384,6 +385,8 @@ class GPBatchBO(_OuterStrategy):
                               "successful episodes (GP classification) and weight the batch by it"),
         "infeasible_below": (0.025, "the reduction rejects candidates whose P(success) is below this "
                                     "(0.025 = Phi(-1.96), the confidence of each bound of eqs 47-48)"),
+        "batch_above": (0.0, "a batch takes only candidates whose P(success) is at least this (the batch's "
+                             "size of them with the highest P where fewer are); 0: any, weighted by P"),
     }
     _CHECKS = {
         "acquisition": lambda n, v: _choice(n, v, ACQUISITIONS),
@@ -398,6 +401,7 @@ class GPBatchBO(_OuterStrategy):
         "initial_starts": lambda n, v: _integer(n, v, 1),
         "feasibility": _flag,
         "infeasible_below": lambda n, v: _number(n, v, 0.0, maximum=0.5),
+        "batch_above": lambda n, v: _number(n, v, 0.0, maximum=1.0),
     }
 
     def __init__(self, candidates: CandidateSet, sense: str, **settings):
@@ -422,6 +426,11 @@ class GPBatchBO(_OuterStrategy):
             if pool.size == 0:
                 return pool
         weight = None if self.feasible_log_ is None else self.feasible_log_[available[pool]]
+        if weight is not None and s["batch_above"] > 0:
+            likely = np.flatnonzero(weight >= math.log(s["batch_above"]))
+            if likely.size < min(n, pool.size):  # too few: the most likely to succeed
+                likely = np.sort(np.argsort(-weight, kind="stable")[:min(n, pool.size)])
+            pool, weight = pool[likely], weight[likely]
         chosen = local_penalisation_batch(self.gp_, self.candidates.unit[available[pool]], n, self.sense,
                                           self.best_observed_, acquisition=s["acquisition"], beta=s["beta"],
                                           rng=rng, min_distance=s["min_distance"], log_weight=weight)
