@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from .bundled import fmu_sources
 from .errors import ToolchainError
 
-__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver", "find_compiler",
-           "cache_root"]
+__all__ = ["bundled_fmu_dir", "fmi_include_dir", "source_hash", "build_fmu", "check_toolchain", "deliver",
+           "find_compiler", "cache_root"]
 
 log = logging.getLogger(__name__)
 

@@ -675,9 +675,9 @@ class FMUPlant:
 
     def _fused_failed(self, code, dt):
         call, function, status = stepper.call_name(code)
-        if call == stepper.NOT_FINITE:
+        if call == stepper.NOT_FINITE:  # the step was made: the failure is at its end
             self.time += dt
-            self._not_finite(self._outputs, dt)
+            self._not_finite(self._outputs, dt)  # raises
         self._check(function, status)
 
     def _do_step_and_read(self, dt):
