@@ -8,17 +8,19 @@ default 3000 s, dt from the scenario: 0.025 s) and reports, in one run:
 2. ``bare FMU replay``: the plant reset with the same parameters
    (``plant.reset(config.plant)``) and stepped with ``plant.step(dt, u_k)``
    over the very input vectors the controller produced in the closed loop,
-   with no controller, perturbation or objective (the reset is timed too);
+   each after the flow derivatives the episode gave before it
+   (fmi2SetRealInputDerivatives), with no controller, perturbation or
+   objective (the reset is timed too);
 3. ``controller only``: the closed-loop body of run_episode without the FMU,
-   i.e. FlightController + FlowPerturbation + the objective and window
+   i.e. FlightController + FlowPerturbation (and its derivatives) + the objective and window
    bookkeeping, fed the recorded plant outputs (the same numpy rows the
    plant returned, so the arithmetic runs on the same scalar types).  A
    second row feeds the same values as Python floats, to show what the
    numpy scalars cost.
 
-The inputs and outputs are captured in a separate, untimed closed-loop run
-through a thin recording wrapper around the plant (codesign/ is not
-modified).  The controller overhead is (closed loop - bare) / bare, with the
+The inputs, derivatives and outputs are captured in a separate, untimed
+closed-loop run through the benchmarks' recording plant (bench/recording.py;
+codesign/ is not modified).  The controller overhead is (closed loop - bare) / bare, with the
 goal <= 0.50.  The bare replay must end in the closed loop's final outputs
 (max abs difference printed; it is deterministic, so ~0).
 
@@ -42,6 +44,7 @@ from codesign.episode import make_objective, run_episode
 from codesign.flight import FlightController, FlowPerturbation
 from codesign.plant import FMUPlant
 from codesign.scenario import load_scenario
+from recording import RecordingPlant
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "stationary.toml"
@@ -49,34 +52,12 @@ GOAL = 0.50            # max (closed - bare) / bare
 FINAL_TOLERANCE = 1e-9  # max |final closed loop - final bare replay|
 
 
-class RecordingPlant:
-    """Delegates to an FMUPlant and keeps a copy of every input vector and
-    every output vector (outputs[0] is the reset output)."""
-
-    def __init__(self, plant):
-        self.plant = plant
-        self.output_names = plant.output_names
-        self.inputs = []
-        self.outputs = []
-
-    def reset(self, parameters=None):
-        y = self.plant.reset(parameters)
-        self.outputs.append(y.copy())
-        return y
-
-    def step(self, dt, u):
-        self.inputs.append(tuple(u))
-        y = self.plant.step(dt, u)
-        self.outputs.append(y.copy())
-        return y
-
-
 def record(plant, config):
     rec = RecordingPlant(plant)
     result = run_episode(rec, config)
     if not result.ok:
         sys.exit(f"recording run failed: {result.reason}")
-    return result, rec.inputs, rec.outputs
+    return result, rec
 
 
 def closed_loop(plant, config):
@@ -87,13 +68,9 @@ def closed_loop(plant, config):
     return result.wall_seconds, result, final
 
 
-def bare_replay(plant, config, inputs):
-    dt = config.dt
-    step = plant.step
+def bare_replay(plant, config, rec):
     t0 = time.perf_counter()
-    y = plant.reset(config.plant)
-    for u in inputs:
-        y = step(dt, u)
+    y = rec.replay(plant, config.plant, config.dt)  # the flow's derivatives too, as the episode gave them
     wall = time.perf_counter() - t0
     return wall, y.copy()
 
@@ -120,7 +97,7 @@ def controller_only(config, names, outputs):
     for k in range(n_steps):
         t = k * dt
         u = controller(*[y[i] for i in ic]) + perturbation(t)
-        sink = u
+        sink = u, perturbation.derivatives(t)  # what the episode gives the FMU before each step
         y = outputs[k + 1]
         t_end = t + dt
         if win_start < t_end <= win_end + 1e-9:
@@ -164,15 +141,16 @@ def main(argv=None):
     sim = n_steps * config.dt
     try:
         # Untimed: capture u_k and y_k (also warms up caches and the FMU).
-        rec_result, inputs, outputs = record(plant, config)
-        float_outputs = [row.tolist() for row in outputs]
+        rec_result, rec = record(plant, config)
+        float_outputs = [rec.reset_output] + rec.outputs
+        outputs = [np.array(row) for row in float_outputs]  # the rows as the plant returns them
 
         # Methods interleaved in each round, so slow drift on a shared machine
         # hits them alike; the fastest run of each is kept.
         runs = {"closed": [], "bare": [], "ctrl": [], "ctrl_f": []}
         for _ in range(max(args.repeat, 1)):
             runs["closed"].append(closed_loop(plant, config))
-            runs["bare"].append(bare_replay(plant, config, inputs))
+            runs["bare"].append(bare_replay(plant, config, rec))
             runs["ctrl"].append(controller_only(config, plant.output_names, outputs))
             runs["ctrl_f"].append(controller_only(config, plant.output_names, float_outputs))
         t_closed, result, final_closed = min(runs["closed"], key=lambda r: r[0])

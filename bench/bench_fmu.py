@@ -64,6 +64,7 @@ from codesign.episode import run_episode
 from codesign.fmubuild import build_fmu
 from codesign.plant import FMUPlant
 from codesign.scenario import load_scenario
+from recording import RecordingPlant
 
 HERE = pathlib.Path(__file__).resolve().parent
 SCENARIOS = HERE.parent / "scenarios"
@@ -137,38 +138,6 @@ def run_fmu2slave(md, unzip_dir, seconds, dt, parameters=None, label="fmpy FMU2S
 
 # -- 5. closed-loop episodes, and their inputs replayed ------------------------------
 
-class RecordingPlant:
-    """An FMUPlant that keeps every input vector, the input derivatives given
-    before it (the flow's, eqs 26-28) and the CVODE statistics of every step."""
-
-    def __init__(self, plant):
-        self.plant, self.output_names = plant, plant.output_names
-        self.inputs, self.rhs, self.steps = [], [], []
-        self.derivative_names, self.derivatives = (), ()
-        self.i_steps, self.i_rhs = plant.output_names.index("cvode_steps"), plant.output_names.index("cvode_rhs_evals")
-
-    def reset(self, parameters=None):
-        return self.plant.reset(parameters)
-
-    def input_derivatives(self, names, order):
-        assert order == 2, "the C driver replays first and second derivatives"
-        set_values = self.plant.input_derivatives(names, order)
-        self.derivative_names = tuple(names)
-
-        def record(values):
-            self.derivatives = tuple(values)
-            set_values(values)
-
-        return record
-
-    def step(self, dt, u):
-        self.inputs.append((*u, *self.derivatives))
-        y = self.plant.step(dt, u)
-        self.steps.append(y[self.i_steps])
-        self.rhs.append(y[self.i_rhs])
-        return y
-
-
 def episode_config(scenario, seconds):
     sc = load_scenario(SCENARIOS / f"{scenario}.toml", assignments=[f"duration={seconds:g}"])
     config = sc.episode_config()
@@ -183,10 +152,14 @@ def record_closed_loop(fmu_path, scenario, seconds):
     with FMUPlant(fmu_path, BAT_INPUTS, plant_outputs((*CHECKED, *STATS))) as plant:
         rec = RecordingPlant(plant)
         result = run_episode(rec, config)
+        i_steps, i_rhs = (plant.output_names.index(n) for n in STATS)
     if not result.ok:
         sys.exit(f"{scenario}: the closed-loop episode failed: {result.reason}")
-    stats = float(np.mean(rec.steps)), float(np.mean(rec.rhs))
-    return np.array(rec.inputs), rec.derivative_names, dict(config.plant), config.dt, stats
+    if rec.derivative_names and not all(rec.derivatives):
+        sys.exit(f"{scenario}: the episode gave no flow derivatives before some steps; the replays assume every step")
+    stats = float(np.mean([y[i_steps] for y in rec.outputs])), float(np.mean([y[i_rhs] for y in rec.outputs]))
+    rows = np.array([(*u, *d) for u, d in zip(rec.inputs, rec.derivatives)])
+    return rows, rec.derivative_names, dict(config.plant), config.dt, stats
 
 
 def run_closed_loop(fmu_path, scenario, seconds, stats) -> Result:

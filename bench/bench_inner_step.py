@@ -18,7 +18,7 @@ best of --repeat:
   numpy arrays: the eq-80 move with np.linalg.norm and np.clip, p_c <-> scaled
   by ParameterSpace.to_unit / from_unit / check_point, the lap-mean sums, and
   the eq-80 selection every time it is due (the form before issue 16);
-- ``FMU step``: the recorded inputs replayed through FMUPlant.step.
+- ``FMU step``: the recorded inputs and flow derivatives replayed through FMUPlant.
 
 It prints microseconds per adapter step (per plant step for the FMU) and the
 ratios.  Every replay must command the same parameters at every step and end
@@ -38,6 +38,7 @@ from codesign.episode import available_outputs, make_objective, run_episode
 from codesign.inner import RGPAdapter, build_adapter
 from codesign.plant import FMUPlant
 from codesign.scenario import load_scenario
+from recording import RecordingPlant
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "study_squarewave_gp_rgp.toml"
@@ -68,22 +69,6 @@ class RecordingAdapter:
     def avoid(self, t):
         self.calls.append(("avoid", t))
         self.adapter.avoid(t)
-
-
-class RecordingPlant:
-    """Passes reset and step through to the plant and records the inputs."""
-
-    def __init__(self, plant):
-        self.plant = plant
-        self.output_names = plant.output_names
-        self.inputs = []
-
-    def reset(self, parameters=None):
-        return self.plant.reset(parameters)
-
-    def step(self, dt, u):
-        self.inputs.append(tuple(u))
-        return self.plant.step(dt, u)
 
 
 class ArrayFormRGP(RGPAdapter):
@@ -151,13 +136,10 @@ def replay(make, spec, calls, checked=False):
     return wall, proposed, adapter.best().tolist()
 
 
-def fmu_replay(plant, config, inputs):
-    dt = config.dt
-    step = plant.step
+def fmu_replay(plant, config, rec):
+    """The recorded inputs (after the flow derivatives the episode gave) through the plant, timed."""
     t0 = time.perf_counter()
-    plant.reset(config.plant)
-    for u in inputs:
-        step(dt, u)
+    rec.replay(plant, config.plant, config.dt)
     return time.perf_counter() - t0
 
 
@@ -209,7 +191,7 @@ def main(argv=None):
             if proposed != episode_proposed or optimum != list(result.controller.values()):
                 print(f"{name}: the replay commanded other parameters than the episode")
                 same = False
-        best["FMU step"] = min(best["FMU step"], fmu_replay(plant, config, recording_plant.inputs))
+        best["FMU step"] = min(best["FMU step"], fmu_replay(plant, config, recording_plant))
     n_adapt, n_plant = len(episode_proposed), len(recording_plant.inputs)
     per_step = {name: best[name] / (n_plant if name == "FMU step" else n_adapt) * 1e6 for name in best}
     print(f"{sc.name}: {n_adapt} adapter steps ({spec.kind}) in {n_plant} plant steps of {config.dt:g} s; "

@@ -56,41 +56,11 @@ from codesign.episode import Adaptation, available_outputs, make_objective, run_
 from codesign.plant import FMUPlant
 from codesign.scenario import load_scenario
 from codesign.study import episode_config
+from recording import RecordingPlant
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "study_squarewave_gp_rgp.toml"
 FINAL_DESIGN = (0.44, 0.243)  # docs/nested_study.md: the study's final design
-
-
-class RecordingPlant:
-    """Passes reset, step and the input derivatives through to the plant and
-    records them (inputs, derivatives, outputs of every step)."""
-
-    def __init__(self, plant):
-        self.plant = plant
-        self.output_names = plant.output_names
-        self.inputs, self.derivatives, self.outputs = [], [], []
-
-    def reset(self, parameters=None):
-        self.inputs, self.derivatives, self.outputs = [], [], []
-        return self.plant.reset(parameters)
-
-    def input_derivatives(self, names, order=2):
-        setter = self.plant.input_derivatives(names, order)
-        if setter is None:
-            return None
-
-        def record(values):
-            self.derivatives.append(tuple(values))
-            setter(values)
-
-        return record
-
-    def step(self, dt, u):
-        self.inputs.append(tuple(u))
-        y = self.plant.step(dt, u)
-        self.outputs.append(y.tolist())
-        return y
 
 
 def cpu(fn):
@@ -101,31 +71,18 @@ def cpu(fn):
 
 def fmu_replay(plant, config, rec):
     """set_derivatives + step over the recorded inputs; the final outputs."""
-    parts = case_of(config.control).loop(plant, config)
-    setter = plant.input_derivatives(parts.smooth_inputs, 2) if rec.derivatives else None
-    dt, step = config.dt, plant.step
-    plant.reset(config.plant)
-    y = None
-    if setter is None:
-        for u in rec.inputs:
-            y = step(dt, u)
-    else:
-        for u, d in zip(rec.inputs, rec.derivatives):
-            setter(d)
-            y = step(dt, u)
-    return y.tolist()
+    return rec.replay(plant, config.plant, config.dt).tolist()
 
 
 def fmu_replay_numpy_exp(plant, config, rec):
     """fmu_replay with one numpy exp of a float after every step."""
-    parts = case_of(config.control).loop(plant, config)
-    setter = plant.input_derivatives(parts.smooth_inputs, 2) if rec.derivatives else None
+    setter = rec.derivative_setter(plant)
     dt, step, exp = config.dt, plant.step, np.exp
     plant.reset(config.plant)
     y = None
     x = 0.3
-    for u, d in zip(rec.inputs, rec.derivatives or [None] * len(rec.inputs)):
-        if setter is not None:
+    for u, d in zip(rec.inputs, rec.derivatives):
+        if d and setter is not None:
             setter(d)
         y = step(dt, u)
         x = 0.3 + 1e-3 * float(exp(x))
@@ -143,7 +100,7 @@ def control_replay(plant, config, rec):
     for k, y_next in enumerate(rec.outputs):
         t = k * dt
         u = control(y, t)
-        if derivatives is not None and rec.derivatives:
+        if derivatives is not None and rec.derivative_names:
             derivatives(t)
         y = y_next
         j = index_of(y, u, t + dt)
