@@ -684,7 +684,10 @@ class FMUPlant:
         """One co-simulation step from self.time, then the outputs (checked finite)."""
         if self.fmi_version == 3:
             self._last_successful_time.value = self.time  # in case the FMU leaves it unset
-            self._check("fmi3DoStep", self._do_step(self._c, self.time, dt, True, *self._step_outputs))
+            status = self._do_step(self._c, self.time, dt, True, *self._step_outputs)
+            self._check("fmi3DoStep", status)
+            if self._terminate_simulation.value or self._early_return.value:
+                self._fmi3_ended(status, dt)
         else:
             self._check("fmi2DoStep", self._do_step(ctypes.c_double(self.time), ctypes.c_double(dt), 1))
         self.time += dt
@@ -692,6 +695,16 @@ class FMUPlant:
         if not math.isfinite(sum(out.tolist())):  # a sum of floats is finite when all are (cheap per step)
             self._not_finite(out, dt)
         return out
+
+    def _fmi3_ended(self, status, dt):
+        """fmi3DoStep returned ok or warning but ended the simulation
+        (terminateSimulation) or the step (earlyReturn, which this plant
+        never allows): a SimulationError at the last successful time."""
+        t = self._last_successful_time.value
+        what = ("asked to terminate the simulation" if self._terminate_simulation.value else
+                f"returned early from the step to {self.time + dt:.6g} s (early return is not allowed)")
+        raise SimulationError(f"fmi3DoStep {what} at t = {t:.6g} s: {self._log_tail()}", "fmi3DoStep", status, t,
+                              self.log)
 
     def _not_finite(self, out, dt):
         bad = [n for n, v in zip(self.output_names, out) if not math.isfinite(v)]

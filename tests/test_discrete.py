@@ -120,6 +120,23 @@ def test_an_fmi3_int32_parameter_is_set_by_fmi3SetInt32(plants, interface):
         assert y == pytest.approx(erlang, rel=1e-4), stages
 
 
+def test_an_fmi3_step_that_asks_to_terminate_is_a_simulation_error_with_the_fmus_message(plants):
+    from codesign.errors import SimulationError
+
+    plant = plants(build("fmi3grid"), inputs=["u"], outputs=["y"])
+    plant.reset({})
+    for _ in range(5):
+        plant.step(0.02, [1.0])
+    with pytest.raises(SimulationError) as info:
+        plant.step(0.02, [5000.0])  # fmi3grid ends the simulation beyond |u| = 1000 (ok status, terminateSimulation)
+    err = info.value
+    assert err.function == "fmi3DoStep" and err.status == 0 and err.time == pytest.approx(0.12)
+    assert "fmi3DoStep asked to terminate the simulation at t = 0.12 s" in str(err)
+    assert "u = 5000 is outside the range of the model" in err.reason
+    plant.reset({})  # the plant starts again
+    assert math.isfinite(float(plant.step(0.02, [1.0])[0]))
+
+
 # -- the candidate set and the design space ----------------------------------------
 
 def test_discrete_axes_take_their_admissible_values_only():

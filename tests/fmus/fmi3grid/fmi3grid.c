@@ -9,7 +9,9 @@
                the other states held (stages: Int32 in 1..4);
      y = x[stages], the array output x (4).
 
-   Co-simulation integrates with classic RK4 sub-steps of at most 1 ms.
+   Co-simulation integrates with classic RK4 sub-steps of at most 1 ms; a
+   step with |u| > 1000 (outside any table this model is meant for) is made,
+   logged and answered with terminateSimulation = true.
    Hand-written, compiled with gcc by tests/fmus/build.py. */
 #include <math.h>
 #include <stdarg.h>
@@ -446,5 +448,10 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     g->time = t + h;
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
     *lastSuccessfulTime = g->time;
+    if (fabs(g->u) > 1000.0) {
+        say(g, fmi3OK, "u = %g is outside the range of the model: the simulation should end at t = %g s", g->u,
+            g->time);
+        *terminateSimulation = fmi3True;
+    }
     return fmi3OK;
 }
