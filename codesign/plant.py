@@ -372,6 +372,9 @@ class FMUPlant:
         if self.fmi_version == 3:
             self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val, v_in)
             self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val, v_out)
+            if self.interface == "co_simulation":  # noSetFMUStatePriorToCurrentPoint true, then the outputs
+                self._do_step = functools.partial(_unconverted(self._do_step), c)
+                self._step_flags = (ctypes.c_bool(True), *self._step_outputs)
         else:
             self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val)
             self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val)
@@ -684,7 +687,7 @@ class FMUPlant:
         """One co-simulation step from self.time, then the outputs (checked finite)."""
         if self.fmi_version == 3:
             self._last_successful_time.value = self.time  # in case the FMU leaves it unset
-            status = self._do_step(self._c, self.time, dt, True, *self._step_outputs)
+            status = self._do_step(ctypes.c_double(self.time), ctypes.c_double(dt), *self._step_flags)
             self._check("fmi3DoStep", status)
             if self._terminate_simulation.value or self._early_return.value:
                 self._fmi3_ended(status, dt)
