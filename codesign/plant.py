@@ -195,12 +195,6 @@ def _start_elements(info):
     return (0.0,) * info.size
 
 
-def _unconverted(function):
-    """A library function called without ctypes' argument conversion: its
-    arguments must be ctypes objects of the C types (it returns a C int)."""
-    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
-
-
 class _NoInput:
     """fmpy's CVodeSolver calls input.apply(t) in its root function; the
     plant sets its inputs itself, once per communication step."""
@@ -363,23 +357,22 @@ class FMUPlant:
         finally:
             with contextlib.suppress(OSError):  # fmpy changes into the binary's folder and, if loading fails, stays
                 os.chdir(cwd)
-        # the hot path: the library's functions without ctypes' argument conversion (about 1.5 us less per
-        # call), their arguments bound once; for FMI 2.0 co-simulation one compiled call per step if it can be
+        # the hot path: the library's functions without ctypes' argument conversion, their arguments bound
+        # once; for FMI 2.0 co-simulation one compiled call per step if it can be
         c = ctypes.c_void_p(self._c)
         n_in, n_out = ctypes.c_size_t(len(self._in_vr)), ctypes.c_size_t(len(self._out_vr))
         v_in, v_out = ctypes.c_size_t(len(self._in_val)), ctypes.c_size_t(len(self._out_val))
-        set_real, get_real = _unconverted(self._set_real), _unconverted(self._get_real)
+        set_real, get_real = stepper.unconverted(self._set_real), stepper.unconverted(self._get_real)
         if self.fmi_version == 3:
             self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val, v_in)
             self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val, v_out)
-            if self.interface == "co_simulation":  # noSetFMUStatePriorToCurrentPoint true, then the outputs
-                self._do_step = functools.partial(_unconverted(self._do_step), c)
-                self._step_flags = (ctypes.c_bool(True), *self._step_outputs)
         else:
             self._set_inputs = functools.partial(set_real, c, self._in_vr, n_in, self._in_val)
             self._get_outputs = functools.partial(get_real, c, self._out_vr, n_out, self._out_val)
-            if self.interface == "co_simulation":
-                self._do_step = functools.partial(_unconverted(self._do_step), c)
+        if self.interface == "co_simulation":
+            self._do_step = functools.partial(stepper.unconverted(self._do_step), c)
+            if self.fmi_version == 3:  # noSetFMUStatePriorToCurrentPoint true, then the outputs
+                self._step_flags = (ctypes.c_bool(True), *self._step_outputs)
         self._fused = None
         if self.fmi_version == 2 and self.interface == "co_simulation" and self._plain_io:
             self._fused = stepper.bind_fmi2(self._fmu.dll, self._c, self._in_vr, self._in_val, self._out_vr,
@@ -636,8 +629,8 @@ class FMUPlant:
         view = np.ctypeslib.as_array(buffer)
         scale = np.repeat([r.unit.scale for r in refs], order)  # a derivative has no offset
         plain = bool(np.all(scale == 1.0))
-        call = functools.partial(_unconverted(self._fmu.dll.fmi2SetRealInputDerivatives), ctypes.c_void_p(self._c),
-                                 vrs, ctypes.c_size_t(n), orders, buffer)
+        call = functools.partial(stepper.unconverted(self._fmu.dll.fmi2SetRealInputDerivatives),
+                                 ctypes.c_void_p(self._c), vrs, ctypes.c_size_t(n), orders, buffer)
         check = self._check
 
         def set_derivatives(values):

@@ -35,7 +35,7 @@ from .episode import run_episode_on
 from .errors import CodesignError, FMUError
 from .modeldesc import describe_fmu
 from .rundir import StudyRun
-from .study import comparison_cases, episode_config, outer_strategy, tell_results, update_strategy
+from .study import best_batch_record, comparison_cases, episode_config, outer_strategy, tell_results, update_strategy
 from .units import internal_unit
 
 __all__ = ["ReplayError", "OuterIteration", "InnerTrace", "CaseTrace", "replay_outer", "trace_inner",
@@ -390,11 +390,7 @@ def inner_record(run: StudyRun):
     confirm = [r for r in run.episodes_of("confirm") if r.ok]
     if confirm and not kept_batch_design(run):
         return confirm[0]
-    ok = [r for r in run.episodes_of("batch") if r.ok]
-    if not ok:
-        return None
-    pick = min if run.scenario.sense == "min" else max
-    return pick(ok, key=lambda r: r.J)
+    return best_batch_record(run.scenario.sense, run.episodes_of("batch"))
 
 
 def replay_noise_model(trace: InnerTrace):

@@ -28,7 +28,7 @@ import tempfile
 
 from .fmubuild import cache_root, find_compiler
 
-__all__ = ["Fmi2Step", "library", "bind_fmi2", "call_name", "NOT_FINITE"]
+__all__ = ["Fmi2Step", "library", "bind_fmi2", "call_name", "unconverted", "NOT_FINITE"]
 
 log = logging.getLogger(__name__)
 
@@ -115,6 +115,13 @@ def library():
 
 def _address(function) -> int:
     return ctypes.cast(function, ctypes.c_void_p).value
+
+
+def unconverted(function):
+    """A library function called without ctypes' argument conversion (about
+    1.5 us less per call than through ``argtypes``): its arguments must be
+    ctypes objects of the C types; it returns a C int."""
+    return ctypes.CFUNCTYPE(ctypes.c_int)(_address(function))
 
 
 def _uints(array):

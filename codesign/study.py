@@ -323,7 +323,7 @@ class Study:
         seed = _episode_seed(outer.seed, -1, 0)
         confirm = (yield from self._episodes("confirm", -1, [(0, best, seed, episode_config(scenario, best, seed))]))[0]
         final["confirm"] = confirm
-        observed = best_batch_record(scenario, self.store)
+        observed = best_batch_record(scenario.sense, self.store.episodes("batch"))
         margin = KEEP_OBSERVED_SD * summary.predicted_sd
         if (confirm.ok and observed is not None and observed.design != best
                 and better(scenario.sense, observed.J + (margin if scenario.sense == "min" else -margin), confirm.J,
@@ -646,12 +646,12 @@ def worse_than_observed(sense, J, observed, design=None, scale=0.0) -> str:
             "iterations or a larger batch, or take the observed design")
 
 
-def best_batch_record(scenario, store):
-    """The best successful batch episode of the study (its EpisodeRecord), None before any."""
-    ok = [r for r in store.episodes("batch") if r.ok]
+def best_batch_record(sense, records):
+    """The best successful one of a study's batch episodes (EpisodeRecords), None before any."""
+    ok = [r for r in records if r.ok]
     if not ok:
         return None
-    return (min if scenario.sense == "min" else max)(ok, key=lambda rec: rec.J)
+    return (min if sense == "min" else max)(ok, key=lambda rec: rec.J)
 
 
 def better(sense, a, b, scale=0.0) -> bool:
@@ -667,7 +667,7 @@ def _largest_J(store) -> float:
 def best_observed(scenario, store):
     """The best successful batch episode of the study: its design (typed),
     J, iteration (1-based) and slot; None before any."""
-    r = best_batch_record(scenario, store)
+    r = best_batch_record(scenario.sense, store.episodes("batch"))
     if r is None:
         return None
     return {"design": scenario.design.typed(r.design), "J": r.J, "iteration": r.iteration + 1, "slot": r.slot,
