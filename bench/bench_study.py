@@ -14,24 +14,27 @@
    the budget is the nested study's total simulated seconds of that seed: the
    two baselines get as many 16-episode batches as fit in it beside their
    confirmation and Table 16 episodes (150 s each);
-2. for each study: simulated seconds until an episode is within 1 % of the
-   grid's best (whole batches up to the one holding it, and the same counting
-   its batch's episodes in slot order only up to it), the final design's gap
-   to the grid's best (its fixed-parameter J: the Table 16 "optimal system"
-   row, which for the baselines is their confirmation episode; for the nested
-   study also its adaptive confirmation), failed episodes, wall seconds;
-   median and min-max over the seeds;
+2. for each study: simulated seconds until an episode is within 1 % (and
+   2 %) of the ground truth's best J* (whole batches up to the one holding
+   it, and the same counting its batch's episodes in slot order only up to
+   it), the final design's gap to J* (the design flown at fixed parameters
+   as the ground truth's long flights are, bench/squarewave_long.py; beside
+   it the J the study reported: the Table 16 "optimal system" row, which for
+   the baselines is their confirmation episode, and for the nested study its
+   adaptive confirmation), failed episodes, wall seconds; median and min-max
+   over the seeds;
 3. determinism: one seed's nested study run twice must give the same store
    (batches, iterations, every episode's fields but its wall time), bit for bit;
 4. optionally (--scaling 1,2) the nested study of the first seed with each
    worker count: wall seconds and their ratio (the designs must agree).
 
 The ground truth comes from bench/squarewave_grid.sh (cached sweeps in
-bench/ground_truth/*/sweep.csv): the regular grid, and a local refinement
-around its best (squarewave_grid_refined).
+bench/ground_truth/*/sweep.csv: the regular grid, and local refinements
+around its two optima) and its last step, bench/squarewave_long.py (the
+grid's best designs flown for 1500 s: J* is the best of those that fly).
 
     .venv/bin/python bench/bench_study.py [--seeds 0,1,2,3,4] [--workers 2] [--out runs/bench_study]
-        [--repeat-seed 0] [--scaling 1,2] [--reuse] [--report docs/nested_study.md]
+        [--repeat-seed 0] [--scaling 1,2] [--reuse] [--nested VARIANT.toml] [--report docs/nested_study.md]
 
 --reuse keeps every study whose run directory already holds a result.json
 (a study is run, never resumed, by this script).
@@ -39,9 +42,7 @@ around its best (squarewave_grid_refined).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import math
 import pathlib
 import re
 import shutil
@@ -57,33 +58,19 @@ sys.path.insert(0, str(REPO))
 from codesign.scenario import load_scenario  # noqa: E402
 from codesign.store import Store  # noqa: E402
 from codesign.study import format_result  # noqa: E402
+from squarewave_long import COARSE, NAMES, REFINED, fly_long, grid_rows, read_long  # noqa: E402
 
 NESTED = REPO / "scenarios" / "study_squarewave_gp_rgp.toml"
 SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
-GROUND_TRUTH = REPO / "bench" / "ground_truth"
-COARSE = ("squarewave_grid", "squarewave_grid_even", "squarewave_grid_x042")
-REFINED = ("squarewave_grid_refined", "squarewave_grid_refined_T5")
-#: the second reference: the best at the short periods every plant peaks at (the grid is erratic above, docs/nested_study.md)
-SHORT_PERIOD = 6.0  # s
-NAMES = ("x_cm", "net_buoyancy", "a_sq", "T_sq")
 FIXED_EPISODE = 150.0  # s: the baselines' (and the grid's) episodes
 CLOSE = 0.01  # "within 1 %"
 
 
 # -- ground truth -------------------------------------------------------------
 
-def read_grid(sweeps, space, T_max=None):
-    """The episodes of the named sweeps inside the study's plant space (typed units, T_sq <= T_max if given):
-    counts and the best."""
-    bounds = {n: (lo / u[1], hi / u[1]) for n, lo, hi, u in zip(space.names, space.lower, space.upper, space.units)}
-    rows = []
-    for name in sweeps:
-        path = GROUND_TRUTH / name / "sweep.csv"
-        if not path.exists():
-            raise SystemExit(f"{path}: missing; run `bash bench/squarewave_grid.sh` first")
-        rows += [row for row in csv.DictReader(open(path))
-                 if all(lo - 1e-9 <= float(row[n]) <= hi + 1e-9 for n, (lo, hi) in bounds.items())
-                 and (T_max is None or float(row["T_sq"]) <= T_max + 1e-9)]
+def read_grid(sweeps, space):
+    """The episodes of the named sweeps inside the study's plant space (typed units): counts and the best."""
+    rows = grid_rows(space, sweeps)
     ok = [r for r in rows if r["status"] == "ok"]
     best = max(ok, key=lambda r: float(r["J"]))
     return {"episodes": len(rows), "failed": len(rows) - len(ok), "best_J": float(best["J"]),
@@ -209,6 +196,10 @@ def spread(values, fmt="{:.0f}", scale=1.0):
     return text
 
 
+def design_text(design):
+    return ", ".join(f"{n} {design[n]:.4g}" for n in NAMES if n in design)
+
+
 def gap(J, best):
     return None if J is None else 100.0 * (J / best - 1.0)
 
@@ -233,13 +224,21 @@ def main():
     parser.add_argument("--reuse", action="store_true", help="keep finished studies already in --out")
     parser.add_argument("--nested-only", default="", help="comma-separated further seeds of the nested study alone "
                                                           "(no baselines), in OUT/nested_extra/seedN")
+    parser.add_argument("--nested", default=str(NESTED), help="a variant of the nested scenario (its own inner "
+                                                               "settings) on the same design and controller space")
     parser.add_argument("--report", help="also write the output to this Markdown file")
     args = parser.parse_args()
     out = pathlib.Path(args.out).resolve()
+    nested_scenario = pathlib.Path(args.nested).resolve()
+    variant, bundled = load_scenario(nested_scenario), load_scenario(NESTED)
+    if (variant.design, variant.adapter.names, variant.adapter.lower, variant.adapter.upper) != (
+            bundled.design, bundled.adapter.names, bundled.adapter.lower, bundled.adapter.upper):
+        raise SystemExit(f"{nested_scenario}: its design or controller space differs from {NESTED.name}'s, which the "
+                         "ground truth is for")
     seeds = [int(s) for s in args.seeds.split(",")]
     studies = {"nested": [], "simultaneous": [], "lhs": []}  # (result, run directory) per seed
     for seed in seeds:
-        nested = run_study(NESTED, out / "nested" / f"seed{seed}", args.workers, seed, args.reuse)
+        nested = run_study(nested_scenario, out / "nested" / f"seed{seed}", args.workers, seed, args.reuse)
         studies["nested"].append((nested, out / "nested" / f"seed{seed}"))
         n = baseline_iterations(nested["simulated_seconds"])
         for kind, strategy in (("simultaneous", "gp_bo"), ("lhs", "lhs_search")):
@@ -259,91 +258,99 @@ def main():
                         f"{common} batches and their {len(a[2])} episodes both ran, {rows} iteration row(s)")
         else:
             again = out / "nested_repeat" / f"seed{seed}"
-            run_study(NESTED, again, args.workers, seed, args.reuse)
+            run_study(nested_scenario, again, args.workers, seed, args.reuse)
             same, compared = store_fingerprint(first) == store_fingerprint(again), "the whole study"
     extra = [int(s) for s in args.nested_only.split(",") if s]
-    extra_runs = [(run_study(NESTED, out / "nested_extra" / f"seed{s}", args.workers, s, args.reuse),
+    extra_runs = [(run_study(nested_scenario, out / "nested_extra" / f"seed{s}", args.workers, s, args.reuse),
                    out / "nested_extra" / f"seed{s}") for s in extra]
     if args.scaling:
         counts = [int(w) for w in args.scaling.split(",")]
-        scaling = {w: run_study(NESTED, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse) for w in counts}
+        scaling = {w: run_study(nested_scenario, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse) for w in counts}
 
-    space = load_scenario(NESTED).design
+    space = bundled.design
     coarse, refined = read_grid(COARSE, space), read_grid(COARSE + REFINED, space)
-    short = read_grid(COARSE + REFINED, space, SHORT_PERIOD)
-    target, target_short = refined["best_J"], short["best_J"]
-    say(f"ground truth inside the study's plant space {dict(zip(space.names, zip(space.lower, space.upper)))} "
-        f"(fixed-parameter episodes, 30 s warm-up, J over 120 s):")
-    say(f"- regular grid: {coarse['episodes']} episodes ({coarse['failed']} failed), "
-        f"{coarse['simulated_seconds']:.0f} s simulated; best J = {coarse['best_J']:.4f} at {coarse['best']}")
+    long_flights = read_long()
+    flown_ok = [f for f in long_flights if f["status"] == "ok"]
+    best_long = max(flown_ok, key=lambda f: f["J_long"])
+    target = best_long["J_long"]
+    say(f"ground truth inside the study's plant space {dict(zip(space.names, zip(space.lower, space.upper)))}:")
+    say(f"- regular grid (fixed-parameter episodes as long as the studies' own: 30 s warm-up, J over 120 s): "
+        f"{coarse['episodes']} episodes ({coarse['failed']} failed), {coarse['simulated_seconds']:.0f} s simulated; "
+        f"best J = {coarse['best_J']:.4f} at {coarse['best']}")
     say(f"- with the local refinements: {refined['episodes']} episodes ({refined['failed']} failed); best J = "
-        f"{refined['best_J']:.4f} at {refined['best']} ({100 * (refined['best_J'] / coarse['best_J'] - 1):+.2f} % "
-        f"on the regular grid's best)")
-    say(f"- judged against J* = {target:.4f}: within 1 % means J >= {(1 - CLOSE) * target:.4f}, within 2 % "
-        f"J >= {0.98 * target:.4f}")
-    coarse_short = read_grid(COARSE, space, SHORT_PERIOD)
-    say(f"- the best with T_sq <= {SHORT_PERIOD:g} s (the period peak every plant has): J*_short = "
-        f"{target_short:.4f} at {short['best']} ({100 * (target_short / coarse_short['best_J'] - 1):+.2f} % on the "
-        f"regular grid's); within 1 %: J >= {(1 - CLOSE) * target_short:.4f}, within 2 %: J >= "
-        f"{0.98 * target_short:.4f}")
+        f"{refined['best_J']:.4f} at {refined['best']} ({100 * (refined['best_J'] / coarse['best_J'] - 1):+.2f} % on "
+        f"the regular grid's best)")
+    rises = [f["J_long"] - f["J_150"] for f in flown_ok]
+    dropped = sorted((f for f in long_flights if f["status"] != "ok"), key=lambda f: -f["J_150"])
+    cut = min(f["J_150"] for f in long_flights)
+    say(f"- long flights (bench/squarewave_long.py): the {len(long_flights)} designs with a 150 s J >= {cut:.4f} flown "
+        f"at fixed parameters for {bundled.duration:g} s, as long as a nested episode, J over all "
+        f"of it after the warm-up: {len(dropped)} failed, among them "
+        + "; ".join(f"{design_text(f)} (J {f['J_150']:.4f} over 150 s): {f['reason'].split(' (')[0]}" for f in dropped[:2])
+        + f". J changed by {min(rises):+.4f} to {max(rises):+.4f} from its 150 s value in those that flew")
+    say(f"- **J* = {target:.4f}** at {design_text(best_long)}, the best long flight; within 1 % means J >= "
+        f"{(1 - CLOSE) * target:.4f}, within 2 % J >= {0.98 * target:.4f}. A design below the cut would need its J "
+        f"to rise by {target - cut:+.4f} in the long flight to beat it")
 
     runs = {kind: [measures(result, directory, target) for result, directory in rows]
             for kind, rows in studies.items()}
     runs_extra = [measures(result, directory, target) for result, directory in extra_runs]
+    every_run = [r for rows in runs.values() for r in rows] + runs_extra
+    for r, flight in zip(every_run, fly_long([r["design"] for r in every_run], args.workers)):
+        r["long"] = flight
     labels = {"nested": "nested (GP + RGP-C)", "simultaneous": "simultaneous BO (GP, EI)",
               "lhs": "Latin hypercube search"}
     say(f"\n{len(seeds)} seeds ({', '.join(map(str, seeds))}), {args.workers} workers; median (min-max) over the "
         "seeds. Time to 1 %: simulated seconds of all batches up to the first holding an episode with J within "
         "1 % of J*; \"never\" counts the seeds that did not get there. Final gap: the final design flown at fixed "
-        "parameters (Table 16 \"optimal system\"; the baselines' confirmation) against J*.")
-    say("\n| method | simulated s (budget) | time to 1 % of J*, whole batches | the same, slot order | final gap to "
-        "J*, % | seeds within 2 % of J* | final gap to J*_short, % | seeds within 2 % of J*_short | failed "
-        "episodes | wall s |")
-    say("|---|---|---|---|---|---|---|---|---|---|")
+        "parameters as the ground truth's long flights are (a failed flight is no design: it counts as not within "
+        "2 %); beside it the final J the study reported (Table 16 \"optimal system\"; the baselines' "
+        "confirmation: 150 s).")
+    say("\n| method | simulated s (budget) | time to 1 % of J*, whole batches | the same, slot order | time to 2 % "
+        "of J* | final gap to J*, % | seeds within 2 % of J* | final designs that failed the long flight | "
+        "reported final J | failed episodes | wall s |")
+    say("|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rows in runs.items():
-        cells = []
-        for reference in (target, target_short):
-            gaps = [gap(r["final_J"], reference) for r in rows]
-            within = sum(1 for g in gaps if g is not None and g >= -200 * CLOSE)
-            cells += [spread(gaps, '{:+.2f}'), f"{within} of {len(rows)}"]
+        gaps = [gap(r["long"]["J_long"], target) for r in rows]
+        within = sum(1 for g in gaps if g is not None and g >= -200 * CLOSE)
+        crashed = sum(1 for r in rows if r["long"]["status"] != "ok")
+        to_2 = [time_to_close(directory, target, 2 * CLOSE)[0] for _, directory in studies[kind]]
         say(f"| {labels[kind]} | {spread([r['simulated'] for r in rows])} | {spread([r['to_close'] for r in rows])} "
-            f"| {spread([r['to_close_slot'] for r in rows])} | {' | '.join(cells)} "
+            f"| {spread([r['to_close_slot'] for r in rows])} | {spread(to_2)} | {spread(gaps, '{:+.2f}')} "
+            f"| {within} of {len(rows)} | {crashed} of {len(rows)} "
+            f"| {spread([r['final_J'] for r in rows], '{:.4f}')} "
             f"| {spread([r['failed'] for r in rows])} | {spread([r['wall'] for r in rows])} |")
-    for close in (CLOSE, 2 * CLOSE):
-        reached = {kind: [time_to_close(directory, target_short, close)[0] for _, directory in rows]
-                   for kind, rows in studies.items()}
-        say(f"\nsimulated s until an episode is within {100 * close:g} % of J*_short, whole batches: " + "; ".join(
-            f"{labels[kind]} {spread(values)}" for kind, values in reached.items()))
 
     say("\nPer seed:")
     say("\n| method | seed | status | batches | episodes (failed) | simulated s | time to 1 % | J of that episode "
-        "(else the best batch J) | final J (gap %) | adaptive confirmation J (gap %) | final design | wall s |")
-    say("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        "(else the best batch J) | final design flown long: J (gap to J* %) | reported final J | adaptive "
+        "confirmation J | final design | wall s |")
+    say("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rows in list(runs.items()) + [("nested", runs_extra)]:
         for r in rows:
-            design = ", ".join(f"{k} {v:.4g}" for k, v in r["design"].items())
-            confirm = (f"{r['confirm_J']:.4f} ({gap(r['confirm_J'], target):+.2f})"
-                       if kind == "nested" and r["confirm_J"] is not None else "-")
-            final = f"{r['final_J']:.4f} ({gap(r['final_J'], target):+.2f})" if r["final_J"] is not None else "-"
+            long = r["long"]
+            flown = (f"{long['J_long']:.4f} ({gap(long['J_long'], target):+.2f})" if long["status"] == "ok"
+                     else f"failed at {long['flown_seconds']:.0f} s")
+            confirm = cell(r["confirm_J"], "{:.4f}") if kind == "nested" else "-"
             say(f"| {labels[kind]} | {r['seed']} | {r['status']} | {r['iterations']} | {r['episodes']} "
                 f"({r['failed']}) | {r['simulated']:.0f} | {cell(r['to_close'], '{:.0f}')} | "
-                f"{cell(r['best_batch_J'], '{:.4f}')} | {final} | {confirm} | {design} | {r['wall']:.0f} |")
+                f"{cell(r['best_batch_J'], '{:.4f}')} | {flown} | {cell(r['final_J'], '{:.4f}')} | {confirm} "
+                f"| {design_text(r['design'])} | {r['wall']:.0f} |")
 
     every_nested = runs["nested"] + runs_extra
-    within = sum(1 for r in every_nested if r["final_J"] is not None and r["final_J"] >= 0.98 * target)
-    within_short = sum(1 for r in every_nested if r["final_J"] is not None and r["final_J"] >= 0.98 * target_short)
+    within = sum(1 for r in every_nested if r["long"]["status"] == "ok" and r["long"]["J_long"] >= 0.98 * target)
     failed_nested = statistics.median([r["failed"] for r in every_nested])
     failed_simultaneous = statistics.median([r["failed"] for r in runs["simultaneous"]])
     if runs_extra:
-        say(f"\nthe nested study alone on seed(s) {', '.join(map(str, extra))} (no baselines run for them): final J "
-            + "; ".join(f"{r['final_J']:.4f} ({gap(r['final_J'], target):+.2f} % of J*, "
-                        f"{gap(r['final_J'], target_short):+.2f} % of J*_short), {r['failed']} failed episodes"
-                        for r in runs_extra))
+        say(f"\nthe nested study alone on seed(s) {', '.join(map(str, extra))} (no baselines run for them): final "
+            "design flown long " + "; ".join(
+                f"{cell(r['long']['J_long'], '{:.4f}')} ({cell(gap(r['long']['J_long'], target), '{:+.2f}')} % of "
+                f"J*), {r['failed']} failed episodes" for r in runs_extra))
     n = len(every_nested)
     say(f"\nissue 17's criterion: the nested study within 2 % of J* in at least 4 of 5 seeds: {within} of {n} seeds "
-        f"run ({'met' if within >= 4 else 'not met'}; within 2 % of J*_short: {within_short} of {n}); fewer failed "
-        f"episodes than the simultaneous BO (medians {failed_nested:g} over {n} seeds and {failed_simultaneous:g} over "
-        f"{len(runs['simultaneous'])}): {'met' if failed_nested < failed_simultaneous else 'not met'}")
+        f"run ({'met' if within >= 4 else 'not met'}); fewer failed episodes than the simultaneous BO (medians "
+        f"{failed_nested:g} over {n} seeds and {failed_simultaneous:g} over {len(runs['simultaneous'])}): "
+        f"{'met' if failed_nested < failed_simultaneous else 'not met'}")
 
     if not args.no_repeat:
         say(f"\ndeterminism: the nested study of seed {seed} run twice ({compared}) gives "
@@ -360,7 +367,14 @@ def main():
     say(f"\nThe nested study of seed {seeds[0]}, per iteration and its Table 16:\n")
     say(format_result(json.loads((out / "nested" / f"seed{seeds[0]}" / "result.json").read_text())))
     if args.report:
-        pathlib.Path(args.report).write_text(markdown("\n".join(LINES)))
+        report = pathlib.Path(args.report)
+        kept = report.read_text() if report.exists() else ""
+        kept = kept[kept.index(HAND_WRITTEN):] if HAND_WRITTEN in kept else ""
+        report.write_text(markdown("\n".join(LINES)) + ("\n" + kept if kept else ""))
+
+
+#: in a --report file, the line from which on the text is written by hand and kept when the report is written again
+HAND_WRITTEN = "<!-- written by hand from here on: bench_study.py --report keeps it -->"
 
 
 def markdown(text):
@@ -379,7 +393,9 @@ def markdown(text):
         blocks.append("\n".join(table))
     return ("# The square-wave co-design study against its ground truth\n\n"
             "Generated by `python bench/bench_study.py --report docs/nested_study.md` (the ground truth:\n"
-            "`bash bench/squarewave_grid.sh`).\n\n" + "\n\n".join(blocks) + "\n")
+            "`bash bench/squarewave_grid.sh`, which ends with the long flights of `bench/squarewave_long.py`).\n"
+            "J* and every final design are judged by a long flight, 1500 s at fixed parameters (the first\n"
+            "hand-written section says why).\n\n" + "\n\n".join(blocks) + "\n")
 
 
 if __name__ == "__main__":

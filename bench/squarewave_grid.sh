@@ -37,3 +37,9 @@ sweep squarewave_grid_refined --grid x_cm=0.42,0.43 --grid net_buoyancy=0.16,0.1
     --grid T_sq=10:12:9
 sweep squarewave_grid_refined_T5 --grid x_cm=0.42,0.43,0.44 --grid net_buoyancy=0.1,0.12,0.14,0.16,0.18 \
     --grid a_sq=24,25 --grid T_sq=4.25:5.75:7
+# The last step: the best designs flown as long as a nested episode (1500 s).
+# The 150 s episodes cannot tell a design that flies from one about to fall:
+# the grid's best (1.684 at T_sq 11 s) hits the ground at 171 s.  Cached in
+# bench/ground_truth/squarewave_long/long.csv.
+long_workers=$workers; [ "$long_workers" = 0 ] && long_workers=$(nproc)
+"$(dirname "$codesign")/python" bench/squarewave_long.py --workers "$long_workers"
