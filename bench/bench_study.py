@@ -64,6 +64,8 @@ NESTED = REPO / "scenarios" / "study_squarewave_gp_rgp.toml"
 SIMULTANEOUS = REPO / "scenarios" / "study_squarewave_simultaneous.toml"
 FIXED_EPISODE = 150.0  # s: the baselines' (and the grid's) episodes
 CLOSE = 0.01  # "within 1 %"
+#: in a --report file, the line from which on the text is written by hand and kept when the report is written again
+HAND_WRITTEN = "<!-- written by hand from here on: bench_study.py --report keeps it -->"
 
 
 # -- ground truth -------------------------------------------------------------
@@ -265,7 +267,8 @@ def main():
                    out / "nested_extra" / f"seed{s}") for s in extra]
     if args.scaling:
         counts = [int(w) for w in args.scaling.split(",")]
-        scaling = {w: run_study(nested_scenario, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse) for w in counts}
+        scaling = {w: run_study(nested_scenario, out / "scaling" / f"workers{w}", w, seeds[0], args.reuse)
+                   for w in counts}
 
     space = bundled.design
     coarse, refined = read_grid(COARSE, space), read_grid(COARSE + REFINED, space)
@@ -286,7 +289,8 @@ def main():
     say(f"- long flights (bench/squarewave_long.py): the {len(long_flights)} designs with a 150 s J >= {cut:.4f} flown "
         f"at fixed parameters for {bundled.duration:g} s, as long as a nested episode, J over all "
         f"of it after the warm-up: {len(dropped)} failed, among them "
-        + "; ".join(f"{design_text(f)} (J {f['J_150']:.4f} over 150 s): {f['reason'].split(' (')[0]}" for f in dropped[:2])
+        + "; ".join(f"{design_text(f)} (J {f['J_150']:.4f} over 150 s): {f['reason'].split(' (')[0]}"
+                    for f in dropped[:2])
         + f". J changed by {min(rises):+.4f} to {max(rises):+.4f} from its 150 s value in those that flew")
     say(f"- **J* = {target:.4f}** at {design_text(best_long)}, the best long flight; within 1 % means J >= "
         f"{(1 - CLOSE) * target:.4f}, within 2 % J >= {0.98 * target:.4f}. A design below the cut would need its J "
@@ -371,10 +375,6 @@ def main():
         kept = report.read_text() if report.exists() else ""
         kept = kept[kept.index(HAND_WRITTEN):] if HAND_WRITTEN in kept else ""
         report.write_text(markdown("\n".join(LINES)) + ("\n" + kept if kept else ""))
-
-
-#: in a --report file, the line from which on the text is written by hand and kept when the report is written again
-HAND_WRITTEN = "<!-- written by hand from here on: bench_study.py --report keeps it -->"
 
 
 def markdown(text):
