@@ -55,6 +55,7 @@ import time
 REPO = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from codesign.errors import ScenarioError  # noqa: E402
 from codesign.scenario import load_scenario  # noqa: E402
 from codesign.store import Store  # noqa: E402
 from codesign.study import format_result  # noqa: E402
@@ -198,6 +199,12 @@ def spread(values, fmt="{:.0f}", scale=1.0):
     return text
 
 
+def spaces(scenario):
+    """The design space and the inner loop's adapted parameters with their bounds (None without an inner loop)."""
+    adapter = scenario.adapter
+    return scenario.design, None if adapter is None else (adapter.names, adapter.lower, adapter.upper)
+
+
 def design_text(design):
     return ", ".join(f"{n} {design[n]:.4g}" for n in NAMES if n in design)
 
@@ -232,11 +239,14 @@ def main():
     args = parser.parse_args()
     out = pathlib.Path(args.out).resolve()
     nested_scenario = pathlib.Path(args.nested).resolve()
-    variant, bundled = load_scenario(nested_scenario), load_scenario(NESTED)
-    if (variant.design, variant.adapter.names, variant.adapter.lower, variant.adapter.upper) != (
-            bundled.design, bundled.adapter.names, bundled.adapter.lower, bundled.adapter.upper):
-        raise SystemExit(f"{nested_scenario}: its design or controller space differs from {NESTED.name}'s, which the "
-                         "ground truth is for")
+    bundled = load_scenario(NESTED)
+    try:
+        variant = load_scenario(nested_scenario)
+    except ScenarioError as exc:
+        raise SystemExit(f"--nested: {exc}") from None
+    if spaces(variant) != spaces(bundled):
+        raise SystemExit(f"{nested_scenario}: its design or adapted controller space differs from {NESTED.name}'s, "
+                         "which the ground truth is for")
     seeds = [int(s) for s in args.seeds.split(",")]
     studies = {"nested": [], "simultaneous": [], "lhs": []}  # (result, run directory) per seed
     for seed in seeds:
