@@ -21,7 +21,8 @@
    as the ground truth's long flights are, bench/squarewave_long.py; beside
    it the J the study reported: the Table 16 "optimal system" row, which for
    the baselines is their confirmation episode, and for the nested study its
-   adaptive confirmation), failed episodes, wall seconds; median and min-max
+   confirmed controller, refined on the inner loop's grid (outer.refine),
+   at fixed parameters), failed episodes, wall seconds; median and min-max
    over the seeds;
 3. determinism: one seed's nested study run twice must give the same store
    (batches, iterations, every episode's fields but its wall time), bit for bit;

@@ -307,9 +307,9 @@ class Run:
         ``predicted_J``, ``predicted_sd``, ``reduced_percent``, ...
     episodes : list of dict
         Every stored episode, in the study's order (the batches by
-        iteration and slot, then the confirmation, then the comparison):
-        ``role`` ("batch", "confirm" or "compare"), ``iteration`` (from 1;
-        None for the confirmation and comparison episodes after the last
+        iteration and slot, then the confirmation, the refinement and the
+        comparison): ``role`` ("batch", "confirm", "refine" or "compare"),
+        ``iteration`` (from 1; None for the episodes after the last
         iteration), ``slot``, ``status`` ("ok", "failed", "error",
         "crashed"), ``J``, ``reason``, ``design`` and ``controller`` (typed
         dicts; None when the scenario no longer loads), ``design_si``
@@ -399,13 +399,13 @@ def open_run(run_dir) -> Run:
                    list(stored.rows), episodes, scenario, stored.scenario_error, stored.fmu_path, list(stored.notes))
 
 
-_ROLE_ORDER = {"batch": 0, "confirm": 1, "compare": 2}
+_ROLE_ORDER = {"batch": 0, "confirm": 1, "refine": 2, "compare": 3}
 
 
 def _in_study_order(record):
-    """Batches by iteration, then the confirmation, then the Table 16 comparison (the store keeps the
-    episodes after the last iteration as iteration -1)."""
-    return (record.iteration if record.iteration >= 0 else math.inf, _ROLE_ORDER.get(record.role, 3), record.slot)
+    """Batches by iteration, then the confirmation, the refinement and the Table 16 comparison (the store
+    keeps the episodes after the last iteration as iteration -1)."""
+    return (record.iteration if record.iteration >= 0 else math.inf, _ROLE_ORDER.get(record.role, 4), record.slot)
 
 
 def _episode_row(record, scenario) -> dict:

@@ -12,7 +12,7 @@ directory's lock for their duration (one writer at a time); a told file is
 checked whole before anything of it is stored, so a bad file stores
 nothing and loses nothing told before.
 
-An asked row: ``id``, ``role`` (batch, confirm, compare; ``case`` names a
+An asked row: ``id``, ``role`` (batch, confirm, refine, compare; ``case`` names a
 Table 16 row), one column per design variable under its scenario name;
 for an adaptive episode ``start.<name>``, the controller the inner loop
 starts from, and ``inner.settings.seed``, the adapter's seed (eq-for-eq
@@ -185,7 +185,13 @@ def batch_number(study, stage) -> int:
     confirmation and the Table 16 comparison after the last iteration."""
     if stage.role == "batch":
         return stage.iteration + 1
-    return len(study.rows) + (1 if stage.role == "confirm" else 2)
+    return final_number(study.scenario, len(study.rows), stage.role)
+
+
+def final_number(scenario, iterations, role) -> int:
+    """k of the episodes after ``iterations`` iterations: the confirmation,
+    then the refinement (outer.refine), then the Table 16 comparison."""
+    return iterations + {"confirm": 1, "refine": 2, "compare": 3 if scenario.outer.refine else 2}[role]
 
 
 def episode_id(k, slot) -> str:
@@ -290,7 +296,6 @@ def check_told(study, stage, k, source, rows) -> list:
     """EpisodeRecords of the told rows, or TellError naming every problem
     (one line each)."""
     scenario, store = study.scenario, study.store
-    space = scenario.design
     jobs = {episode_id(k, slot): job for job in stage.jobs for slot in [job[0]]}
     told_before = {episode_id(batch_number_of(study, r), r.slot) for r in store.episodes()
                    if r.status != "crashed"}
@@ -326,8 +331,7 @@ def check_told(study, stage, k, source, rows) -> list:
 def batch_number_of(study, record) -> int:
     if record.role == "batch":
         return record.iteration + 1
-    n = len(study.store.iterations())
-    return n + (1 if record.role == "confirm" else 2)
+    return final_number(study.scenario, len(study.store.iterations()), record.role)
 
 
 def number(text, where, field, problems, required=False, minimum=None):

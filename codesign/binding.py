@@ -458,3 +458,11 @@ class Binder:
             make_strategy(outer.strategy, candidates, scenario.sense, **outer.settings)
         except (TypeError, ValueError) as exc:
             raise ScenarioError(self.source, "outer.settings", str(exc)) from None
+        if outer.refine:
+            if scenario.adapter is None or not hasattr(INNER_STRATEGIES[scenario.adapter.kind], "grid_neighbours"):
+                law = "" if scenario.adapter is None else f", not {scenario.adapter.kind}"
+                raise ScenarioError(self.source, "outer.refine", "needs an inner loop with a grid law (rgp or "
+                                    f"entropy_doe{law}): it flies the adapted controller's neighbours on that grid")
+            if not outer.confirm:
+                raise ScenarioError(self.source, "outer.refine", "refines the confirmed controller: it needs "
+                                    "outer.confirm = true")

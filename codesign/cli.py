@@ -371,7 +371,7 @@ def cmd_ask(args):
         print(f"study finished ({result['status']}: {result['reason']}); result in {study.run_dir / 'result.json'}")
         return 0
     what = {"batch": f"iteration {batch.k}", "confirm": "the confirmation episode at the perceived optimum",
-            "compare": "the Table 16 comparison"}[batch.role]
+            "refine": "the refinement of the confirmed controller", "compare": "the Table 16 comparison"}[batch.role]
     print(f"{len(batch.rows)} episode{'s' if len(batch.rows) != 1 else ''} of {what}: run them and "
           f"`codesign tell {study.run_dir} FILE.csv` (this file with a column J added)", file=sys.stderr)
     print(batch.path)

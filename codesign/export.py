@@ -84,7 +84,8 @@ class Entry:
     ``codesign_name``: the scenario's name (a ``[plant.map]`` key, or the
     FMU's name when unmapped).  ``array`` and ``index``: the array and the
     1-based indices of an element.  ``origin``: optimised (outer loop),
-    adapted (inner loop), scenario (set in the scenario file), default (the
+    adapted (inner loop), refined (adapted, then a grid neighbour that flew
+    better: outer.refine), scenario (set in the scenario file), default (the
     FMU's start value or codesign's default).  With --scale: ``law`` and
     ``factor`` (value = run value * factor)."""
     name: str
@@ -373,7 +374,7 @@ def collect(run_dir, scale=None, laws="dissertation") -> Export:
         for name, value in values.items():
             spec = specs.get(name)
             if name in adapted and kind == "controller":
-                origin = "adapted"
+                origin = "refined" if best.get("controller_source") == "refined" else "adapted"
             elif name in design_controller and kind == "controller":
                 origin = "optimised"
             elif spec is not None and math.isclose(value, spec.to_si(spec.default), rel_tol=1e-12, abs_tol=0.0):

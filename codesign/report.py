@@ -206,6 +206,13 @@ def _final_design(run):
                           f"{_e(confirm['status'])}, J = {_num(confirm.get('J'), 6)}"
                           + (f", converged at t = {conv:.1f} s" if conv is not None else "")
                           + (f": {_e(confirm['reason'])}" if confirm.get("reason") else "")))
+        refine = best.get("refine")
+        if refine:  # outer.refine: the confirmed controller and its grid neighbours at fixed parameters
+            flown = "; ".join(", ".join(f"{_e(k)} = {_num(v, 4)}" for k, v in row["controller"].items())
+                              + (f": J = {_num(row['J'], 6)}" if row["J"] is not None else
+                                 f": failed ({_e(row['reason'])})") + (" (kept)" if row["kept"] else "")
+                              for row in refine)
+            facts.append(("refinement (fixed parameters)", flown))
         if best.get("predicted_J") is not None:
             facts.append(("predicted J^ (response surface)", _num(best["predicted_J"], 6)))
         perceived = best.get("perceived_optimum")

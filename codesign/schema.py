@@ -45,6 +45,7 @@ OUTER_FIELDS = {
     "max_failed_fraction": (float, lambda v: None if 0 < v <= 1 else "a fraction in (0, 1]"),
     "confirm": (bool, None),
     "compare": (bool, None),
+    "refine": (bool, None),
 }
 
 

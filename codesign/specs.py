@@ -339,4 +339,5 @@ class OuterSpec:
     max_failed_fraction: float = 0.5
     confirm: bool = True
     compare: bool = True             # the Table 16 comparison after the confirmation
+    refine: bool = False             # fly the adapted controller's grid neighbours after the confirmation
     settings: dict = field(default_factory=dict)

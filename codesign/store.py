@@ -38,7 +38,7 @@ CREATE TABLE IF NOT EXISTS batches (
     points TEXT NOT NULL,            -- JSON list of SI design vectors
     proposed_at REAL NOT NULL);
 CREATE TABLE IF NOT EXISTS episodes (
-    role TEXT NOT NULL,              -- 'batch', 'confirm' or 'compare'
+    role TEXT NOT NULL,              -- 'batch', 'confirm', 'refine' or 'compare'
     iteration INTEGER NOT NULL,      -- outer iteration (-1 after the last)
     slot INTEGER NOT NULL,           -- index in the batch or comparison
     design TEXT NOT NULL,            -- JSON SI design vector

@@ -33,6 +33,7 @@ import numpy as np
 from . import __version__
 from .episode import episode_outcome, make_objective, run_episode_on
 from .errors import CodesignError
+from .inner import build_adapter
 from .rundir import create_run, load_run, write_result
 from .scenario import Scenario
 from .specs import value_text, values_text
@@ -334,15 +335,44 @@ class Study:
             final.update(perceived={"design": best, "confirm": confirm}, design=list(observed.design),
                          confirm=observed)
             best, confirm = list(observed.design), observed
-        if not confirm.ok or not outer.compare:
+        if not confirm.ok:
             return final
-        cases = comparison_cases(scenario, best, confirm.controller)
+        controller = confirm.controller
+        if outer.refine:
+            controller = yield from self._refine(final, best, controller)
+        if not outer.compare:
+            return final
+        cases = comparison_cases(scenario, best, controller)
         jobs = [(slot, point, None, episode_config(scenario, point, None, controller, adaptive=False))
                 for slot, (_, point, controller) in enumerate(cases)]
         done = yield from self._episodes("compare", -1, jobs, {slot: label for slot, (label, _, _) in enumerate(cases)})
         final["compare"] = [(label, point, controller, done[slot])
                             for slot, (label, point, controller) in enumerate(cases)]
         return final
+
+    def _refine(self, final, best, adapted):
+        """The confirmed controller and its neighbours on the inner loop's
+        grid, flown at fixed parameters at the study's design (the Table 16
+        episode); returns the best of them, the confirmed one unless a
+        neighbour beat it.  The inner loop's answer is a grid point of a
+        noisy estimate: near a sharp optimum one step off costs more than
+        the 2 d such episodes (docs/nested_study.md)."""
+        scenario = self.scenario
+        spec = scenario.adapter
+        grid = build_adapter(spec, scenario.sense, scenario.dt)
+        points = grid.grid_neighbours([adapted[n] for n in spec.names])
+        controllers = [dict(adapted)] + [dict(zip(spec.names, p.tolist())) for p in points[1:]]
+        jobs = [(slot, best, None, episode_config(scenario, best, None, c, adaptive=False))
+                for slot, c in enumerate(controllers)]
+        done = yield from self._episodes("refine", -1, jobs)
+        flown = final["refine"] = [(c, done[slot]) for slot, c in enumerate(controllers)]
+        chosen = 0
+        for slot, (_, record) in enumerate(flown):
+            if record.ok and (not flown[chosen][1].ok or better(scenario.sense, record.J, flown[chosen][1].J,
+                                                                  _largest_J(self.store))):
+                chosen = slot
+        final["refined"] = chosen
+        return flown[chosen][0]
 
     def conclude(self) -> StudyResult:
         """Writes result.json of a study whose walk has ended."""
@@ -408,7 +438,9 @@ def tell_results(strategy, scenario, records):
 def _final_episodes(scenario):
     plant_only = scenario.adapter is None and "controller" not in scenario.design.kinds
     cases = 2 if plant_only else 4  # comparison_cases
-    return (1 if scenario.outer.confirm else 0) + (cases if scenario.outer.confirm and scenario.outer.compare else 0)
+    outer = scenario.outer
+    refine = 1 + 2 * len(scenario.adapter.names) if outer.refine else 0  # at most
+    return (1 + refine + (cases if outer.compare else 0)) if outer.confirm else 0
 
 
 def _noise_variances(scenario, records):
@@ -540,6 +572,16 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
         else:
             out["status"] = "unconfirmed"
             out["reason"] += f"; the confirmation episode at the perceived optimum failed: {confirm.reason}"
+    refine = final.get("refine")
+    if refine:
+        chosen = final["refined"]
+        best["refine"] = [{"controller": scenario.typed_controller(c), "status": r.status, "J": r.J,
+                           "reason": r.reason, "kept": slot == chosen} for slot, (c, r) in enumerate(refine)]
+        if chosen:  # a neighbour beat the confirmed controller
+            best["adapted_controller"] = best["controller"]
+            best["controller_si"] = {**best["controller_si"], **refine[chosen][0]}
+            best["controller"] = scenario.typed_controller(best["controller_si"])
+            best["objective"] = refine[chosen][1].J
     compare = final.get("compare")
     if compare:
         table = []
@@ -558,12 +600,12 @@ def _result(scenario, store, status, reason, rows, final, wall_seconds, wall_thi
         kept = nominal_controller_kept(scenario.sense, compare) if scenario.adapter is not None else None
         if kept is not None:  # the adapted controller lost to the nominal one at the optimal plant: keep the nominal
             best["controller_source"] = "nominal"
-            best["adapted_controller"] = best["controller"]
+            best.setdefault("adapted_controller", best["controller"])
             best["controller_si"] = {**best["controller_si"], **kept[0]}
             best["controller"] = scenario.typed_controller(best["controller_si"])
             best["objective"] = kept[1]
         elif scenario.adapter is not None:
-            best["controller_source"] = "adapted"
+            best["controller_source"] = "refined" if refine and final["refined"] else "adapted"
     out["best"] = best
     # the batch episodes are measured as the confirmation is (adaptive, when there is an inner loop); a kept
     # nominal controller's fixed-parameter J is the study's answer itself
@@ -708,6 +750,14 @@ def format_result(result: dict) -> str:
                      *[f"{row['controller'].get(n, float('nan')):.4g}" for n in controller],
                      f"{row['predicted_J']:.5g}", f"{row['reduced_percent']:.2f}"]
             lines.append("| " + " | ".join(cells) + " |")
+    refine = (result.get("best") or {}).get("refine")
+    if refine:
+        names = list(refine[0]["controller"])
+        lines += ["", "| refinement | " + " | ".join(names) + " | J |", "|" + "---|" * (len(names) + 2)]
+        for k, row in enumerate(refine):
+            label = ("confirmed controller" if k == 0 else "grid neighbour") + (" (kept)" if row["kept"] else "")
+            J = f"{row['J']:.5g}" if row["J"] is not None else f"failed: {row['reason']}"
+            lines.append("| " + " | ".join([label, *[f"{row['controller'][n]:.4g}" for n in names], J]) + " |")
     if "table16" in result:
         t = result["table16"]
         plant_names, ctrl_names = list(t[0]["plant"]), list(t[0]["controller"])

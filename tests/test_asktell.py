@@ -8,6 +8,7 @@ The cheap plant is the test oscillator's damper study of
 tests/test_faults.py (plant-only); the one with an inner loop is the
 bundled quick study (slow)."""
 import csv
+import pathlib
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 import shutil
 import json
@@ -325,3 +326,45 @@ def test_a_perceived_optimum_that_flies_worse_than_a_flown_design_gives_way_to_i
         assert best["design_source"] == "perceived optimum" and "perceived_optimum" not in best
         assert best["confirm"]["J"] <= observed["J"]
         assert table["optimal system"]["plant"] == best["plant"]
+
+
+def test_a_refinement_is_asked_after_the_confirmation_and_a_better_neighbour_is_kept(tmp_path):
+    """outer.refine by ask and tell: the confirmed controller (told as theta_sp* = 9 deg) and its grid
+    neighbours (8 and 10 deg) are asked at fixed parameters as batch n + 2; the neighbour told best is
+    the study's controller, and the Table 16 optimal system (batch n + 3) is asked with it."""
+    scenario = tmp_path / "quick.toml"
+    scenario.write_text((REPO / "scenarios" / "quick.toml").read_text().replace("[outer]\n",
+                                                                                "[outer]\nrefine = true\n", 1))
+    study = codesign.ask_tell(scenario, out=tmp_path / "lab")
+    asked = []
+    while True:
+        batch = study.ask()
+        if batch is None or not batch.rows:
+            break
+        asked.append((batch.k, batch.role, [dict(row) for row in batch.rows]))
+        told = []
+        for row in batch.rows:
+            design = (float(row["x_cm"]) - 0.45) ** 2 + (float(row["K_A"]) - 0.8) ** 2 + 1.0
+            if row["role"] in ("batch", "confirm"):
+                told.append({"id": row["id"], "J": design, "theta_sp*": 9.0})
+            else:  # fixed parameters: J of the pitch set-point flown, best at 10 deg
+                told.append({"id": row["id"], "J": design + (float(row["theta_sp"]) - 10.0) ** 2 * 1e-3})
+        study.tell(told)
+    roles = [(k, role) for k, role, _ in asked]
+    assert roles[-3:] == [(3, "confirm"), (4, "refine"), (5, "compare")]
+    refine_rows = asked[-2][2]
+    assert [float(r["theta_sp"]) for r in refine_rows] == pytest.approx([9.0, 8.0, 10.0])
+    assert all(r["inner"] == "off" for r in refine_rows)
+    assert len({(r["x_cm"], r["K_A"]) for r in refine_rows}) == 1  # all at the confirmed plant
+    result = json.loads((tmp_path / "lab" / "result.json").read_text())
+    best = result["best"]
+    assert best["controller_source"] == "refined" and best["controller"]["theta_sp"] == pytest.approx(10.0)
+    assert best["adapted_controller"]["theta_sp"] == pytest.approx(9.0)
+    assert [row["kept"] for row in best["refine"]] == [False, False, True]
+    optimal = next(r for r in asked[-1][2] if r["case"] == "optimal system")
+    assert float(optimal["theta_sp"]) == pytest.approx(10.0)
+    exported = cli("export", tmp_path / "lab", "--format", "json")
+    assert exported.returncode == 0, exported.stderr
+    entries = json.loads(pathlib.Path(exported.stdout.strip().splitlines()[-1]).read_text())["parameters"]
+    theta = next(e for e in entries if e["name"] == "theta_sp")
+    assert theta["origin"] == "refined" and theta["typed_value"] == pytest.approx(10.0)

@@ -143,7 +143,7 @@ def test_inspect_broken_files_each_with_its_own_message(tmp_path):
 
 # the exported theta_sp's origin: the adapted value, or the scenario's own when the study kept the nominal
 # controller (it beat the adapted one at the optimal plant in Table 16)
-ORIGIN = {"adapted": "adapted", "nominal": "default"}
+ORIGIN = {"adapted": "adapted", "refined": "refined", "nominal": "default"}
 
 
 def test_json_export(quick_run, exports):

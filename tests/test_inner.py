@@ -981,3 +981,18 @@ def test_the_robust_update_inflates_R_by_the_squared_excess_z_score_and_leaves_o
     with pytest.raises(ValueError, match="outlier_z"):
         RGPCFilter(X, outlier_z=-1.0)
     assert RGPCFilter(X, outlier_z=0).outlier_z is None  # 0: off
+
+
+@pytest.mark.parametrize("cls", [RGPAdapter, EntropyDoE])
+def test_grid_neighbours_are_the_grid_points_one_step_along_each_axis(cls):
+    """outer.refine's candidates: a point of the grid (here even in log T) and the grid points one index
+    away along each axis, none beyond the bounds; a point off the grid counts from its nearest grid point."""
+    ad = cls(["a", "T"], [5.0, 3.0], [25.0, 15.0], "max", 0.1, points_per_dim=[5, 9], log_scale=["T"])
+    grid = ad.grid.reshape(5, 9, 2)  # last coordinate fastest
+    near = ad.grid_neighbours(grid[2, 4])
+    assert np.allclose(near, [grid[2, 4], grid[1, 4], grid[3, 4], grid[2, 3], grid[2, 5]], rtol=1e-12)
+    assert near[3][1] / near[0][1] == pytest.approx(near[0][1] / near[4][1])  # even in log T: a ratio
+    corner = ad.grid_neighbours(grid[4, 0])  # upper a, lower T: one neighbour each
+    assert np.allclose(corner, [grid[4, 0], grid[3, 0], grid[4, 1]], rtol=1e-12)
+    off = ad.grid_neighbours([grid[2, 4][0] + 1.0, grid[2, 4][1] * 1.02])  # 1 deg and 2 % off (steps 5, 22 %)
+    assert np.allclose(off[0], grid[2, 4], rtol=1e-12) and len(off) == 5

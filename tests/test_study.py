@@ -168,6 +168,7 @@ def test_scenario_with_several_mistakes_reports_each_once_and_runs_nothing(tmp_p
     ("strategy = 'gp_bo'\nbatch_size = 100000", "outer.batch_size", "exceeds"),
     ("strategy = 'gp_bo'\n[outer.settings]\nacquisiton = 'ei'", "outer.settings", "acquisiton"),
     ("strategy = 'gp_bo'\nconfirm = 'yes'", "outer.confirm", "true or false"),
+    ("strategy = 'gp_bo'\nrefine = true", "outer.refine", "needs an inner loop with a grid law"),
 ])
 def test_outer_mistakes_are_named(tmp_path, outer, field, reason):
     path = tmp_path / "outer.toml"
@@ -330,3 +331,43 @@ def test_no_warning_calls_the_answer_worse_than_an_episode_it_beats(quick_run):
     worse = [w for w in result.get("warnings", ()) if "is worse than J" in w]
     elsewhere = result["best_observed"]["design"] != result["best"]["plant"]
     assert bool(worse) == (answer > seen and elsewhere), (answer, seen, worse)
+
+
+def test_refine_flies_the_confirmed_controller_and_its_grid_neighbours_and_keeps_the_best(short_quick):
+    """outer.refine: after the confirmation, the adapted controller and its neighbours one step of the
+    inner loop's grid away (theta_sp: 21 points over [0, 20] deg, 1 deg apart) at fixed parameters at the
+    final plant; the best of them is the study's controller and the Table 16 optimal system."""
+    path, _ = short_quick
+    refined = path.parent / "refine.toml"
+    refined.write_text(path.read_text().replace("[outer]\n", "[outer]\nrefine = true\n", 1))
+    run = run_study(refined, path.parent / "refine_run", "--workers", 2)
+    best = run.result["best"]
+    flown = best["refine"]
+    adapted = best.get("adapted_controller", best["controller"])["theta_sp"]
+    assert flown[0]["controller"]["theta_sp"] == pytest.approx(adapted, rel=1e-12)
+    steps = sorted(round(row["controller"]["theta_sp"] - adapted, 9) for row in flown[1:])
+    assert steps == [s for s in (-1.0, 1.0) if 0.0 <= adapted + s <= 20.0]
+    ok = [row for row in flown if row["J"] is not None]
+    kept = [row for row in flown if row["kept"]]
+    assert len(kept) == 1 and kept[0]["J"] == min(row["J"] for row in ok)  # quick.toml minimises
+    assert best["controller"]["theta_sp"] == pytest.approx(kept[0]["controller"]["theta_sp"], rel=1e-12)
+    assert best["controller_source"] == ("adapted" if flown[0]["kept"] else "refined")
+    optimal = run.result["table16"][0]
+    assert optimal["case"] == "optimal system" and optimal["J"] == kept[0]["J"]  # the same fixed episode again
+    store = sqlite3.connect(run.out / "study.sqlite")
+    stored = store.execute("SELECT J, simulated_seconds FROM episodes WHERE role = 'refine' ORDER BY slot").fetchall()
+    assert [J for J, _ in stored] == [row["J"] for row in flown]
+    assert all(seconds == pytest.approx(15.0) for _, seconds in stored)  # warm-up and window, not adapting
+    assert "| refinement | theta_sp | J |" in run.proc.stdout
+
+
+@pytest.mark.parametrize("scenario, change, reason", [
+    ("study_stationary_gdoe_es.toml", "refine = true", "grid law (rgp or entropy_doe, not extremum_seeking)"),
+    ("quick.toml", "refine = true\nconfirm = false", "needs outer.confirm = true"),
+])
+def test_refine_without_a_grid_or_a_confirmation_is_named(tmp_path, scenario, change, reason):
+    path = tmp_path / scenario
+    path.write_text((REPO / "scenarios" / scenario).read_text().replace("[outer]\n", f"[outer]\n{change}\n", 1))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.field == "outer.refine" and reason in info.value.reason

@@ -365,6 +365,23 @@ class GridAdapter(AdapterBase):
         self.guard_events = 0
         self.t_avoid = None
 
+    def grid_neighbours(self, p) -> list:
+        """p (SI) moved to its nearest grid point, then that point and its
+        neighbours one grid step up and down each axis (inside the bounds),
+        SI, the point first: where a converged answer on this grid (a grid
+        point of a noisy estimate) would be off by one step."""
+        u = self.space.to_unit(self.space.check_point(p, clip=True))
+        steps = 1.0 / (self.points_per_dim - 1)  # (at least 2 points per axis)
+        index = np.rint(u / steps)
+        points = [index.copy()]
+        for axis, n in enumerate(self.points_per_dim):
+            for move in (-1, 1):
+                moved = index.copy()
+                moved[axis] += move
+                if 0 <= moved[axis] <= n - 1:
+                    points.append(moved)
+        return [self.space.from_unit(k * steps) for k in points]
+
     def _require_reset(self):
         if self.mask is None:
             raise RuntimeError("call reset(p0) before using the adapter")
