@@ -6,6 +6,7 @@ import pathlib
 import numpy as np
 import pytest
 from scipy.optimize import approx_fprime
+from scipy.special import ndtri
 
 from codesign.figures import plot_response_surfaces
 from codesign.outer import (CandidateSet, FeasibilityClassifier, GaussianProcess, local_penalisation_batch,
@@ -241,3 +242,22 @@ def test_the_quick_study_seed_changes_its_first_batch():
         batch = propose_batch(outer_strategy(scenario), scenario, 0)
         assert batches.setdefault(seed, batch) == batch  # the same seed: the same batch, bit for bit
     assert batches[1] != batches[2] and len(batches[1]) == scenario.outer.batch_size
+
+
+def test_ep_settles_where_damped_parallel_sweeps_cycle(monkeypatch):
+    """240 designs of a simultaneous square-wave study (10 failed; unit cube) at hyperparameters its fit
+    reached: damped parallel EP at a fixed damping swings log Z by +-4e-4 nats every sweep there, never
+    within the tolerance, and the hyperparameter fit then spins on a noisy objective.  Halving the damping
+    when log Z swings back and forth settles it: stopping a sweep later changes nothing."""
+    import codesign.outer.feasibility as feasibility
+
+    data = np.loadtxt(pathlib.Path(__file__).parent / "data" / "feasibility_cycle.csv", delimiter=",", skiprows=1)
+    X, y = data[:, :4], np.where(data[:, 4] > 0, 1.0, -1.0)
+    m = float(ndtri((np.sum(y > 0) + 1.0) / (y.size + 2.0)))
+    lengthscales = np.array([0.663, 8.801, 7.793, 0.184])
+    K = 20.261 * np.exp(-0.5 * (((X[:, None, :] - X[None, :, :]) / lengthscales) ** 2).sum(-1))
+    ends = []
+    for sweeps in (300, 301):
+        monkeypatch.setattr(feasibility, "_EP_SWEEPS", sweeps)
+        ends.append(FeasibilityClassifier._ep(K, y, m)[3])
+    assert abs(ends[0] - ends[1]) < 1e-9

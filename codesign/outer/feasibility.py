@@ -49,7 +49,8 @@ __all__ = ["FeasibilityClassifier"]
 log = logging.getLogger(__name__)
 
 _EP_SWEEPS = 500
-_EP_DAMPING = 0.7  # share of the new site parameters taken per parallel sweep
+_EP_DAMPING = 0.7  # share of the new site parameters taken per parallel sweep, at first
+_EP_BACKOFF = 0.5  # the damping's factor when log Z swings back and forth
 _EP_TOL = 1e-9  # change of log Z_EP (nats) between sweeps that ends EP
 _LOG_2PI = math.log(2.0 * math.pi)
 
@@ -92,7 +93,9 @@ class FeasibilityClassifier:
     @staticmethod
     def _ep(K, y, m):
         """Expectation propagation for the probit likelihood (R&W Algorithm 3.5, the sites updated in
-        parallel and damped), on g = f - m ~ N(0, K).
+        parallel and damped), on g = f - m ~ N(0, K).  A damped parallel sweep can cycle (log Z
+        swinging by 4e-4 nats every sweep, in a 240-design study): the damping halves whenever log Z
+        has swung back and forth twice running.
 
         Returns (nu, tau, L, log_Z): the site parameters, the Cholesky factor of B = I + S^1/2 K S^1/2
         and log Z_EP (R&W eq 3.65 rearranged so that no 1/tau appears: a site with tau = 0 is harmless)."""
@@ -100,9 +103,9 @@ class FeasibilityClassifier:
         eye = np.eye(n)
         nu, tau = np.zeros(n), np.zeros(n)
         Sigma, mu = K.copy(), np.zeros(n)
-        log_Z = -math.inf
-        sites = 0
-        for sites in range(1, _EP_SWEEPS + 1):
+        log_Z, change, flips = -math.inf, math.inf, 0
+        damping = _EP_DAMPING
+        for _ in range(_EP_SWEEPS):
             # all sites at once from their cavities (parallel EP), damped: every sweep costs one Cholesky
             tau_c = 1.0 / np.diag(Sigma) - tau
             nu_c = mu / np.diag(Sigma) - nu
@@ -113,8 +116,8 @@ class FeasibilityClassifier:
             var_hat = var_c - var_c ** 2 * ratio * (z + ratio) / (1.0 + var_c)
             tau_new = np.maximum(1.0 / var_hat - tau_c, 0.0)  # >= 0 for a log-concave site; rounding aside
             nu_new = mean_hat / var_hat - nu_c
-            tau = (1.0 - _EP_DAMPING) * tau + _EP_DAMPING * tau_new
-            nu = (1.0 - _EP_DAMPING) * nu + _EP_DAMPING * nu_new
+            tau = (1.0 - damping) * tau + damping * tau_new
+            nu = (1.0 - damping) * nu + damping * nu_new
             sW = np.sqrt(tau)  # recompute from the sites: no drift from the rank-one updates
             L = np.linalg.cholesky(eye + sW[:, None] * K * sW[None, :])
             V = solve_triangular(L, sW[:, None] * K, lower=True)
@@ -127,10 +130,13 @@ class FeasibilityClassifier:
                          - float(np.log(np.diag(L)).sum()) + 0.5 * nu @ Sigma @ nu
                          + float(np.sum((nu_c * nu_c / tau_c * tau - 2.0 * nu_c * nu - nu * nu)
                                         / (2.0 * (tau_c + tau)))))
-            converged = abs(new_log_Z - log_Z) < _EP_TOL
+            previous, change = change, new_log_Z - log_Z
             log_Z = new_log_Z
-            if converged:
+            if abs(change) < _EP_TOL:
                 break
+            flips = flips + 1 if math.isfinite(previous) and change * previous < 0.0 else 0
+            if flips >= 2:  # log Z swings back and forth: the damped parallel sweep cycles, so take smaller steps
+                damping, flips = _EP_BACKOFF * damping, 0
         return nu, tau, L, log_Z
 
     def _negative_log_Z(self, theta, diff2, y, m):
