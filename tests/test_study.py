@@ -333,6 +333,7 @@ def test_no_warning_calls_the_answer_worse_than_an_episode_it_beats(quick_run):
     assert bool(worse) == (answer > seen and elsewhere), (answer, seen, worse)
 
 
+@pytest.mark.slow
 def test_refine_flies_the_confirmed_controller_and_its_grid_neighbours_and_keeps_the_best(short_quick):
     """outer.refine: after the confirmation, the adapted controller and its neighbours one step of the
     inner loop's grid away (theta_sp: 21 points over [0, 20] deg, 1 deg apart) at fixed parameters at the
